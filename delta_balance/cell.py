@@ -12,6 +12,7 @@ predicted peaks next to those the monitor measured on the simulated force plate.
 from dataclasses import asdict, dataclass
 import math
 
+from delta_balance.metrics import finite_or_none
 from delta_balance.paper import BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS, reduction
 
 # What the paper reports from its ADAMS simulation: peak reductions of the balanced move.
@@ -69,19 +70,17 @@ class MoveResult:
         return cls(move=move, trajectory_id=int(done['trajectory_id']),
                    predicted_peak_force=float(planned['predicted_peak_force']),
                    predicted_peak_moment=float(planned['predicted_peak_moment']),
-                   peak_force=float(metrics['peak_force']),
-                   peak_moment=float(metrics['peak_moment']),
-                   rms_force=float(metrics['rms_force']),
-                   rms_moment=float(metrics['rms_moment']),
+                   peak_force=float(metrics.get('peak_force', math.nan)),
+                   peak_moment=float(metrics.get('peak_moment', math.nan)),
+                   rms_force=float(metrics.get('rms_force', math.nan)),
+                   rms_moment=float(metrics.get('rms_moment', math.nan)),
                    max_tracking_error=float(done['max_tracking_error']),
                    saturated=done['saturated'] == 'true', late_steps=int(done['late_steps']),
                    interrupted=metrics.get('interrupted') == 'true')
 
     def as_dict(self):
         """JSON-ready, NaN as None."""
-        values = asdict(self)
-        return {key: None if isinstance(value, float) and not math.isfinite(value) else value
-                for key, value in values.items()}
+        return {key: finite_or_none(value) for key, value in asdict(self).items()}
 
 
 def progress_line(index, count, result):

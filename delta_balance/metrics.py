@@ -192,15 +192,29 @@ class MoveMetrics:
         return _rms(self.moment)
 
     def figures(self):
-        """Return the move's figures by name: the keys of monitor/metrics and of analyze."""
+        """
+        Return the move's figures by name: the keys of monitor/metrics and of analyze.
+
+        A figure that has no value is None, never NaN: the peaks and RMS of a move without
+        wrench samples (a sim that died before its first sample of the move arrived), the
+        predictions of a move without a planner status.
+        """
         move = self.move
-        return {'trajectory_id': move.trajectory_id, 'profile': move.profile,
-                'payload': move.payload, 'duration': self.duration,
-                'peak_force': self.peak_force, 'rms_force': self.rms_force,
-                'peak_moment': self.peak_moment, 'rms_moment': self.rms_moment,
-                'predicted_peak_force': move.predicted_peak_force,
-                'predicted_peak_moment': move.predicted_peak_moment,
-                'samples': self.samples, 'interrupted': move.interrupted}
+        figures = {'trajectory_id': move.trajectory_id, 'profile': move.profile,
+                   'payload': move.payload, 'duration': self.duration,
+                   'peak_force': self.peak_force, 'rms_force': self.rms_force,
+                   'peak_moment': self.peak_moment, 'rms_moment': self.rms_moment,
+                   'predicted_peak_force': move.predicted_peak_force,
+                   'predicted_peak_moment': move.predicted_peak_moment,
+                   'samples': self.samples, 'interrupted': move.interrupted}
+        return {key: finite_or_none(value) for key, value in figures.items()}
+
+
+def finite_or_none(value):
+    """Return a float that is NaN or infinite as None (JSON and statuses have no NaN)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def static_model_wrench(robot, payload, joint_positions):

@@ -19,13 +19,16 @@ def _domain_id():
     """
     Pick this process's domain id: a per-run base plus the xdist worker index.
 
-    The controller process (or a plain run) chooses the base from its pid and
-    exports it, so the workers it starts share the base and differ only by
-    their index: distinct ids for up to 100 workers.
+    The controller process (or a plain run) takes the base from the caller's
+    ROS_DOMAIN_ID (the Makefile and .ci/run set one; so can two runs started side by
+    side), else from its pid, and exports it, so the workers it starts share the base
+    and differ only by their index: distinct ids for up to 100 workers.
     """
     worker = os.environ.get('PYTEST_XDIST_WORKER')  # 'gw0', 'gw1', ... or unset
     if worker is None:
-        os.environ[_BASE_VAR] = str(os.getpid() % _DOMAIN_IDS)
+        given = os.environ.get('ROS_DOMAIN_ID', '')
+        os.environ[_BASE_VAR] = str((int(given) - 1) if given.isdigit() and int(given) > 0
+                                    else os.getpid() % _DOMAIN_IDS)
         index = 0
     else:
         index = int(worker[2:]) + 1

@@ -189,6 +189,28 @@ def test_a_silent_sim_interrupts_the_move_at_its_last_sample():
     assert feed(segmenter, late) == []  # its done, after the gap, ends nothing
 
 
+def test_a_sim_silent_from_the_start_of_a_move_gives_well_formed_figures(robot):
+    # The sim dies right after `executing`: none of the move's samples reach the monitor.
+    segmenter = MoveSegmenter(silence_timeout=2.0)
+    events = samples(1.0, 1.2) + [plan_status(101.2, 'com_bangbang', 0.0, 1513.5),
+                                  status(101.2, SIM, 'accepted', trajectory_id=3),
+                                  status(101.2, SIM, 'executing', stamp=1.2, trajectory_id=3)]
+    assert feed(segmenter, events) == []
+    (move,) = segmenter.check_silence(101.2 + 2.1)
+    assert (move.trajectory_id, move.interrupted, move.start, move.end) == ('3', True, 1.2, 1.2)
+    wrench = WrenchSeries.from_rows([(receive, stamp, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                                     for _, receive, stamp in samples(1.0, 1.2)])
+    joints = JointSeries(wrench.receive_time, wrench.stamp,
+                         np.tile(plan_move(robot, PAPER_MOVE.start, PAPER_MOVE.start, 0.1)
+                                 .joint_positions[0], (len(wrench.stamp), 1)))
+    figures = evaluate_move(robot, move, wrench, joints).figures()
+    assert (figures['samples'], figures['duration'], figures['interrupted']) == (0, 0.0, True)
+    assert figures['predicted_peak_force'] == 1513.5
+    assert [key for key, value in figures.items() if value is None] == \
+        ['peak_force', 'rms_force', 'peak_moment', 'rms_moment']
+    assert not any(isinstance(value, float) and math.isnan(value) for value in figures.values())
+
+
 def test_a_gap_in_recorded_samples_interrupts_the_move_offline():
     events = (samples(1.0, 1.2) + [status(101.2, SIM, 'executing', stamp=1.2, trajectory_id=7)]
               + samples(1.201, 1.25) + samples(1.26, 1.3, receive_offset=103.0)

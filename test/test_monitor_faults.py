@@ -6,6 +6,7 @@ the refusal (a new name, or an ERROR on monitor/status and in the log) and that 
 still measured afterwards.  The killed sim is the real executables, as processes.
 """
 
+import math
 import os
 from pathlib import Path
 import signal
@@ -16,7 +17,7 @@ from delta_balance.commands.demo import NodeProcesses
 from delta_balance.nodes import interface, monitor_node
 from delta_balance.nodes.monitor_node import MonitorNode
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, WrenchStamped
 import pytest
 from rclpy.duration import Duration
 from rclpy.parameter import Parameter
@@ -32,6 +33,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 RESEND = 3.0  # s between two sends of what a new sim may have missed
 HOLD = 0.5  # s, the moves measured before and after the sim is killed
+SAMPLED_BEFORE_KILL = 0.2  # s of the long hold's wrench heard before the sim is killed
 BIG = 200_000  # positions in one trajectory message: 1.6 MB, more than an mcap chunk
 # The monitor tests' fixtures: a robot, the paper's plan, the rig that plays sim and planner.
 robot, plan, rig = test_monitor_node.robot, test_monitor_node.plan, test_monitor_node.rig
@@ -162,6 +164,10 @@ def test_a_full_disk_is_an_error_then_recording_resumes_in_a_new_bag(
     assert read_bag(f'{bag}_1', robot.joint_names).counts['/delta/goal'] == 3
 
 
+def seconds(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 def until(rig, attempt, answered, what):
     """
     Call ``attempt()`` every RESEND s until ``answered()``.
@@ -186,26 +192,34 @@ class CellProbe:
         self.rig = rig
         self.statuses = []
         self.joint_state = None
+        self.wrench_stamp = -math.inf  # of the latest base wrench heard
         self.trajectories = rig.create_publisher(JointTrajectory, interface.JOINT_TRAJECTORY,
                                                  interface.RELIABLE)
-        rig.create_subscription(DiagnosticArray, interface.SIM_STATUS,
-                                lambda array: self.statuses.append(metrics_of(array)),
+        rig.create_subscription(DiagnosticArray, interface.SIM_STATUS, self._on_status,
                                 interface.RELIABLE)
         rig.create_subscription(JointState, interface.JOINT_STATES, self._on_joint_state,
                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        rig.create_subscription(WrenchStamped, interface.BASE_WRENCH, self._on_wrench,
+                                QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+    def _on_status(self, array):
+        self.statuses.append(dict(metrics_of(array), stamp=seconds(array.header.stamp)))
 
     def _on_joint_state(self, message):
         self.joint_state = message
 
+    def _on_wrench(self, message):
+        self.wrench_stamp = seconds(message.header.stamp)
+
     def hold(self, duration):
-        """Have the sim hold for ``duration`` s; return the trajectory_id once it executes."""
+        """Have the sim hold for ``duration`` s; return its executing status once it comes."""
         self.joint_state, count = None, len(self.statuses)
         self.rig.spin_until(lambda: self.joint_state is not None, 'a sim')
         until(self.rig, lambda: self.trajectories.publish(hold_message(
             self.rig.robot, self.joint_state.position, duration=duration)),
             lambda: self._since(count, 'accepted'), 'a sim to accept the hold')
         self.rig.spin_until(lambda: self._since(count, 'executing'), 'the hold to start')
-        return next(status['trajectory_id'] for status in self.statuses[count:]
+        return next(status for status in self.statuses[count:]
                     if status['message'] == 'executing')
 
     def measured_hold(self):
@@ -232,7 +246,12 @@ def test_a_sim_killed_mid_move_is_an_interrupted_move_then_moves_are_normal(
         nodes.start('sim_node')
         rig.wait_for_monitor()
         probe.measured_hold()  # the monitor hears this sim
-        long_hold = probe.hold(duration=30.0)
+        executing = probe.hold(duration=30.0)
+        long_hold = executing['trajectory_id']
+        # Killed once its samples of the move flow: the monitor, subscribed like the probe,
+        # has them too.  (A sim dead before its first sample: test_metrics' silent sim.)
+        rig.spin_until(lambda: probe.wrench_stamp >= executing['stamp'] + SAMPLED_BEFORE_KILL,
+                       'wrench samples of the long hold')
         os.kill(nodes.processes.pop('sim_node').pid, signal.SIGKILL)
 
         def metrics_of_long_hold():

@@ -218,8 +218,8 @@ def test_the_metrics_of_a_known_shaking_and_the_bag_that_holds_it(
     # delta-balance analyze recomputes the live figures from the bag, to the last digit.
     recomputed = [evaluate_move(robot, move, contents.wrench, contents.joints).figures()
                   for move in segment_moves(contents.statuses, contents.wrench)]
-    assert [{key: interface.status_text(value) for key, value in values.items()}
-            for values in recomputed] == [
+    assert [{key: interface.status_text(value) for key, value in values.items()
+             if value is not None} for values in recomputed] == [
         {key: value for key, value in metrics_of(array).items()
          if key not in ('level', 'message')} for array in rig.metrics]
 

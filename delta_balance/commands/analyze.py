@@ -8,7 +8,6 @@ start, one figure per payload with every profile overlaid (as in the paper's Fig
 """
 
 import json
-import math
 from pathlib import Path
 
 from delta_balance.bags import read_bag
@@ -43,15 +42,15 @@ def run(args):
     if args.json:
         print(json.dumps({'bag': str(contents.path), 'robot': robot.name,
                           'messages': contents.counts,
-                          'moves': [{key: _json_number(value) for key, value in row.items()}
-                                    for row in rows],
+                          'moves': rows,
                           'figures': [str(path) for path in figures]}))
         return
     print(f'{contents.path}: {sum(contents.counts.values())} messages, {len(rows)} moves '
           f'(robot {robot.name}; shaking wrench tared at rest, about O)')
     print('  '.join(f'{title:>{width}}' for title, _, width, _ in COLUMNS))
     for row in rows:
-        print('  '.join(f'{row[key]:>{width}{spec}}' for _, key, width, spec in COLUMNS)
+        print('  '.join(f'{"-" if row[key] is None else format(row[key], spec):>{width}}'
+                        for _, key, width, spec in COLUMNS)
               + ('  interrupted' if row['interrupted'] else ''))
     for path in figures:
         print(f'wrote {path}')
@@ -90,8 +89,3 @@ def plot_moves(measured, folder):
         pyplot.close(figure)
         paths.append(path)
     return paths
-
-
-def _json_number(value):
-    """Write a NaN (no prediction, no sample) as null: JSON has no NaN."""
-    return None if isinstance(value, float) and not math.isfinite(value) else value

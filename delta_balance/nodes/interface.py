@@ -78,10 +78,14 @@ def status_text(value):
 
 
 def status_array(stamp, name, level, message, values):
-    """Build a DiagnosticArray of one status; ``values`` maps keys to :func:`status_text`."""
+    """
+    Build a DiagnosticArray of one status; ``values`` maps keys to :func:`status_text`.
+
+    A value of None (a figure that has none) leaves its key out.
+    """
     status = DiagnosticStatus(level=level, name=name, message=message,
                               values=[KeyValue(key=key, value=status_text(value))
-                                      for key, value in values.items()])
+                                      for key, value in values.items() if value is not None])
     array = DiagnosticArray(status=[status])
     array.header.stamp = stamp
     return array
