@@ -15,13 +15,14 @@ from pathlib import Path
 import tempfile
 import time
 
-from delta_balance.bags import read_bag
+from delta_balance import protocol
+from delta_balance.analysis.bags import read_bag
 from delta_balance.cell import CellMove, paper_scenario
 from delta_balance.commands.demo import NodeProcesses, NODES, ros_environment
-from delta_balance.nodes import interface
+from delta_balance.model.description import load_robot
+from delta_balance.nodes import support
 from delta_balance.nodes.cell_controller import CellController
-from delta_balance.paper import BALANCED, PAPER_MOVE
-from delta_balance.robot import load_robot
+from delta_balance.planning.paper import BALANCED, PAPER_MOVE
 from geometry_msgs.msg import PointStamped
 import numpy as np
 import rclpy
@@ -59,11 +60,11 @@ def play(folder):
         rclpy.init(context=context)
         controller = CellController(context=context, watch=nodes.check_running)
         controller.create_subscription(
-            PointStamped, interface.GOAL, lambda goal: goals.append(stamp_ns(goal.header.stamp)),
-            interface.RELIABLE)
+            PointStamped, protocol.GOAL, lambda goal: goals.append(stamp_ns(goal.header.stamp)),
+            support.RELIABLE)
         controller.create_subscription(
-            JointTrajectory, interface.JOINT_TRAJECTORY,
-            lambda _, info: trajectories.append(info['received_timestamp']), interface.RELIABLE)
+            JointTrajectory, protocol.JOINT_TRAJECTORY,
+            lambda _, info: trajectories.append(info['received_timestamp']), support.RELIABLE)
         moves = [CellMove(BALANCED, 0.0, goal, PAPER_MOVE.duration, kind)
                  for _ in range(GOALS // 2)
                  for goal, kind in ((PAPER_MOVE.goal, 'out'), (PAPER_MOVE.start, 'back'))]
@@ -72,7 +73,7 @@ def play(folder):
             results = controller.play(paper_scenario()[:1] + moves)
             wall = time.monotonic() - started
             planned = [stamp_ns(array.header.stamp)
-                       for array in controller.statuses[interface.PLANNER_STATUS]]
+                       for array in controller.statuses[protocol.PLANNER_STATUS]]
         finally:
             controller.destroy_node()
             context.try_shutdown()

@@ -10,10 +10,10 @@ import statistics
 import time
 
 from delta_balance import load_robot, plan_move
-from delta_balance.mass_model import centre_of_mass, PointMasses
-from delta_balance.paper import PAPER_MOVE
-from delta_balance.planner import sample_times
-from delta_balance.time_laws import TIME_LAWS
+from delta_balance.model.mass_model import centre_of_mass, PointMasses
+from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.planner import sample_times
+from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
 from scipy.optimize import fsolve
 

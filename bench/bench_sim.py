@@ -11,9 +11,9 @@ import statistics
 import time
 
 from delta_balance import load_robot, plan_move
-from delta_balance.paper import PAPER_MOVE
+from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.trajectory import make_trajectory
 from delta_balance.sim import DeltaSim, simulate
-from delta_balance.trajectory import make_trajectory
 import numpy as np
 
 RATES = (1000.0, 2000.0)

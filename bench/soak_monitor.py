@@ -17,9 +17,9 @@ import sys
 import tempfile
 import time
 
-from delta_balance.bags import read_bag
+from delta_balance.analysis.bags import read_bag
 from delta_balance.commands.demo import NodeProcesses, ros_environment
-from delta_balance.robot import load_robot
+from delta_balance.model.description import load_robot
 import numpy as np
 
 PROGRESS_PERIOD = 30.0  # s between progress lines and memory samples

@@ -1,15 +1,18 @@
 """
 delta_balance: shaking-force balancing of Delta robots by centre-of-mass motion planning.
 
-The library (no ROS import) plans moves, predicts their shaking wrench and simulates them;
-the ROS 2 nodes in :mod:`delta_balance.nodes` are thin wrappers around it.
+The library (no ROS import) models the robot (:mod:`delta_balance.model`), plans its moves
+(:mod:`delta_balance.planning`), simulates them (:mod:`delta_balance.sim`) and measures
+them (:mod:`delta_balance.analysis`); the ROS 2 nodes in :mod:`delta_balance.nodes` are
+thin wrappers around it.
 """
 
-from delta_balance.planner import Plan, plan_move, PlanningError, PROFILES
-from delta_balance.robot import load_robot, Robot, RobotDescriptionError
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.model.description import load_robot, Robot, RobotDescriptionError
+from delta_balance.planning.planner import Plan, plan_move, PlanningError, PROFILES
 
-__all__ = ['load_robot', 'plan_move', 'Plan', 'PlanningError', 'PROFILES', 'Robot',
-           'RobotDescriptionError', 'simulate']
+__all__ = ['DeltaBalanceError', 'load_robot', 'plan_move', 'Plan', 'PlanningError',
+           'PROFILES', 'Robot', 'RobotDescriptionError', 'simulate']
 
 
 def __getattr__(name):

@@ -12,8 +12,9 @@ predicted peaks next to those the monitor measured on the simulated force plate.
 from dataclasses import asdict, dataclass
 import math
 
-from delta_balance.metrics import finite_or_none
-from delta_balance.paper import BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS, reduction
+from delta_balance.analysis.records import finite_or_none
+from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS, reduction
+from delta_balance.protocol import Key, TRUE
 
 # What the paper reports from its ADAMS simulation: peak reductions of the balanced move.
 PAPER_FORCE_REDUCTION = 0.305
@@ -67,16 +68,17 @@ class MoveResult:
     @classmethod
     def from_statuses(cls, move, planned, done, metrics):
         """Read the key/values of the planner's, the sim's and the monitor's statuses."""
-        return cls(move=move, trajectory_id=int(done['trajectory_id']),
-                   predicted_peak_force=float(planned['predicted_peak_force']),
-                   predicted_peak_moment=float(planned['predicted_peak_moment']),
-                   peak_force=float(metrics.get('peak_force', math.nan)),
-                   peak_moment=float(metrics.get('peak_moment', math.nan)),
-                   rms_force=float(metrics.get('rms_force', math.nan)),
-                   rms_moment=float(metrics.get('rms_moment', math.nan)),
-                   max_tracking_error=float(done['max_tracking_error']),
-                   saturated=done['saturated'] == 'true', late_steps=int(done['late_steps']),
-                   interrupted=metrics.get('interrupted') == 'true')
+        def figure(key):  # left out of the status when it has no value
+            return float(metrics.get(key, math.nan))
+
+        return cls(move=move, trajectory_id=int(done[Key.TRAJECTORY_ID]),
+                   predicted_peak_force=float(planned[Key.PREDICTED_PEAK_FORCE]),
+                   predicted_peak_moment=float(planned[Key.PREDICTED_PEAK_MOMENT]),
+                   peak_force=figure(Key.PEAK_FORCE), peak_moment=figure(Key.PEAK_MOMENT),
+                   rms_force=figure(Key.RMS_FORCE), rms_moment=figure(Key.RMS_MOMENT),
+                   max_tracking_error=float(done[Key.MAX_TRACKING_ERROR]),
+                   saturated=done[Key.SATURATED] == TRUE, late_steps=int(done[Key.LATE_STEPS]),
+                   interrupted=metrics.get(Key.INTERRUPTED) == TRUE)
 
     def as_dict(self):
         """JSON-ready, NaN as None."""

@@ -10,6 +10,8 @@ import argparse
 import importlib
 import sys
 
+from delta_balance.errors import DeltaBalanceError
+
 COMMANDS = ('plan', 'compare', 'analyze', 'render', 'demo')
 
 
@@ -32,7 +34,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         return args.run(args) or 0
-    except (ValueError, OSError) as error:
+    except (DeltaBalanceError, OSError) as error:
         parser.exit(2, f'delta-balance {args.command}: error: {error}\n')
 
 

@@ -64,3 +64,30 @@ def rclpy_context():
         yield context
     finally:
         context.try_shutdown()
+
+
+@pytest.fixture(scope='session')
+def robot():
+    """Load the built-in paper robot."""
+    from delta_balance import load_robot
+    return load_robot()
+
+
+@pytest.fixture(scope='session')
+def paper_plan(robot):
+    """Plan the paper's move, com_bangbang, empty."""
+    from delta_balance import plan_move
+    from delta_balance.planning.paper import PAPER_MOVE
+    return plan_move(robot, PAPER_MOVE.start, PAPER_MOVE.goal, PAPER_MOVE.duration)
+
+
+@pytest.fixture
+def rig(rclpy_context, robot):
+    """Make the test's node; destroy it after, so that no latched sample outlives the test."""
+    from ros_helpers import Rig
+
+    node = Rig(rclpy_context, robot)
+    yield node
+    for other in node.spinner.get_nodes():
+        other.destroy_node()
+    node.spinner.shutdown()

@@ -8,16 +8,18 @@ import json
 from pathlib import Path
 import re
 
-from delta_balance import load_robot
-from delta_balance.bags import BagError, BagRecorder, read_bag, TYPESTORE
+from delta_balance.analysis.bags import BagError, BagRecorder, read_bag, TYPESTORE
+from delta_balance.analysis.shaking import static_model_wrench
 from delta_balance.cli import main
-from delta_balance.mass_model import PointMasses
-from delta_balance.metrics import PLANNER, SIM, static_model_wrench
-from delta_balance.robot import GRAVITY
+from delta_balance.model.description import GRAVITY
+from delta_balance.model.mass_model import PointMasses
+from delta_balance.protocol import Source
 import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
 import yaml
+
+PLANNER, SIM = Source.PLANNER, Source.SIM
 
 T = TYPESTORE.types
 WRENCH, JOINTS, DIAGNOSTICS = ('geometry_msgs/msg/WrenchStamped', 'sensor_msgs/msg/JointState',
@@ -98,11 +100,6 @@ def record_moves(path, robot, moves, storage='mcap'):
               TYPESTORE.serialize_cdr(T['std_msgs/msg/Float64'](data=4.0),
                                       'std_msgs/msg/Float64'))
     return recorder, count
-
-
-@pytest.fixture(scope='module')
-def robot():
-    return load_robot()
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])

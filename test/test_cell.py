@@ -10,11 +10,11 @@ them.  The bag that the monitor closes on SIGINT is read back with rosbags.
 
 import os
 
+from delta_balance import protocol
 from delta_balance.cell import CellMove, paper_scenario
 from delta_balance.commands.demo import NodeProcesses, NODES
-from delta_balance.nodes import interface
 from delta_balance.nodes.cell_controller import CellController, status_values
-from delta_balance.paper import BALANCED, PAPER_MOVE
+from delta_balance.planning.paper import BALANCED, PAPER_MOVE
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
@@ -116,11 +116,11 @@ def test_the_bag_holds_every_topic_and_every_step_of_the_move(cell_run):
 def test_the_bag_has_the_metrics_that_were_received_live(cell_run):
     messages, counts = bag_messages(cell_run['bag'])
     live = [status_values(status)
-            for array in cell_run['statuses'][interface.MONITOR_METRICS]
+            for array in cell_run['statuses'][protocol.MONITOR_METRICS]
             for status in array.status]
     recorded = [status_values(status)
                 for _, data in messages['/delta/monitor/metrics']
                 for status in deserialize_message(data, DiagnosticArray).status]
     assert recorded == live and len(live) >= 2  # the homing move, then the paper's move
     # Every goal, the retried homing goals too, was recorded and answered by the planner.
-    assert counts['/delta/goal'] == len(cell_run['statuses'][interface.PLANNER_STATUS])
+    assert counts['/delta/goal'] == len(cell_run['statuses'][protocol.PLANNER_STATUS])

@@ -4,7 +4,7 @@ import json
 
 from delta_balance import load_robot, plan_move
 from delta_balance.cli import main
-from delta_balance.paper import PAPER_MOVE
+from delta_balance.planning.paper import PAPER_MOVE
 import numpy as np
 import pytest
 

@@ -1,20 +1,15 @@
 """Closed-form kinematics against independent constructions of the same geometry."""
 
-from delta_balance.kinematics import (elbow_positions, forward_kinematics, inverse_kinematics,
-                                      joint_jacobian, joint_rates, leg_geometry,
-                                      platform_joint_positions, UnreachableError)
-from delta_balance.robot import load_robot
+from delta_balance.model.kinematics import (elbow_positions, forward_kinematics,
+                                            inverse_kinematics, joint_jacobian, joint_rates,
+                                            leg_geometry, platform_joint_positions,
+                                            UnreachableError)
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
 # Written out here, not taken from the description, so that a wrong leg order fails.
 PAPER_LEG_ANGLES_DEG = (-30.0, 210.0, 90.0)
-
-
-@pytest.fixture(scope='module')
-def robot():
-    return load_robot()
 
 
 @pytest.fixture(scope='module')

@@ -1,16 +1,11 @@
 """Point-mass model: moving mass, centre of mass and its Jacobian, built up independently."""
 
-from delta_balance.kinematics import (elbow_positions, inverse_kinematics, joint_jacobian,
-                                      leg_geometry)
-from delta_balance.mass_model import centre_of_mass, com_jacobian, PointMasses
-from delta_balance.robot import load_robot, RobotDescriptionError
+from delta_balance.model.description import RobotDescriptionError
+from delta_balance.model.kinematics import (elbow_positions, inverse_kinematics, joint_jacobian,
+                                            leg_geometry)
+from delta_balance.model.mass_model import centre_of_mass, com_jacobian, PointMasses
 import numpy as np
 import pytest
-
-
-@pytest.fixture(scope='module')
-def robot():
-    return load_robot()
 
 
 def test_moving_mass_is_every_link_but_the_base_shares(robot):

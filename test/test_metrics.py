@@ -3,19 +3,18 @@
 import math
 
 from delta_balance import load_robot, plan_move
-from delta_balance.mass_model import PointMasses
-from delta_balance.metrics import (evaluate_move, JointSeries, Move, MoveSegmenter, PLANNER,
-                                   SampleBuffer, segment_moves, SIM, static_model_wrench, Status,
-                                   TARE_WINDOW, WrenchSeries)
-from delta_balance.paper import PAPER_MOVE
-from delta_balance.robot import GRAVITY
+from delta_balance.analysis.buffer import SampleBuffer
+from delta_balance.analysis.records import ExecutedMove, JointSeries, Status, WrenchSeries
+from delta_balance.analysis.segmenter import MoveSegmenter, segment_moves
+from delta_balance.analysis.shaking import evaluate_move, static_model_wrench, TARE_WINDOW
+from delta_balance.model.description import GRAVITY
+from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.protocol import Source
+from helpers import force_plate, OFFSET_FORCE, OFFSET_MOMENT, REST_SAMPLES, START
 import numpy as np
 import pytest
 
-OFFSET_FORCE = np.array([1.5, -2.0, 30.0])  # what a model misses: a mount, a cable...
-OFFSET_MOMENT = np.array([4.0, 3.0, -0.5])
-START = 5.0  # s, stamp of the move's first sample
-REST_SAMPLES = 150
+PLANNER, SIM = Source.PLANNER, Source.SIM
 
 
 @pytest.fixture(scope='module')
@@ -31,35 +30,9 @@ def plan(robot, request):
                      payload=request.param)
 
 
-def force_plate(plan, shaking=True):
-    """
-    Read a force plate over rest + move: weight, its moment, offsets, shaking.
-
-    The static moment is built from the planner's own CoM (M S x g), not from the
-    metrics' model, so that the test checks the model against an independent formula.
-    """
-    masses = PointMasses.of(load_robot(), plan.payload)
-    period = plan.t[1]
-    rest_t = START - period * np.arange(REST_SAMPLES, 0, -1)
-    stamps = np.concatenate([rest_t, START + plan.t])
-    com = np.vstack([np.repeat(plan.com_positions[:1], REST_SAMPLES, axis=0),
-                     plan.com_positions])
-    positions = np.vstack([np.repeat(plan.joint_positions[:1], REST_SAMPLES, axis=0),
-                           plan.joint_positions])
-    moving = np.zeros((REST_SAMPLES + len(plan.t), 3))
-    force = masses.weight * GRAVITY + OFFSET_FORCE + moving
-    moment = np.cross(masses.total * com, GRAVITY) + OFFSET_MOMENT + moving
-    if shaking:
-        force[REST_SAMPLES:] += plan.shaking_force
-        moment[REST_SAMPLES:] += plan.shaking_moment
-    receive = stamps + 1000.0
-    return (WrenchSeries(receive, stamps, force, moment),
-            JointSeries(receive, stamps, positions))
-
-
 def paper_move_record(plan):
-    return Move(trajectory_id='1', start=START, end=START + plan.duration,
-                payload=plan.payload, profile=plan.profile)
+    return ExecutedMove(trajectory_id='1', start=START, end=START + plan.duration,
+                        payload=plan.payload, profile=plan.profile)
 
 
 def test_the_known_shaking_comes_back_tared(robot, plan):
@@ -104,7 +77,7 @@ def test_joint_states_at_other_times_are_interpolated(robot):
     force, moment = static_model_wrench(robot, 0.0, positions(stamps))
     wrench = WrenchSeries(stamps, stamps, force + OFFSET_FORCE, moment + OFFSET_MOMENT)
     joints = JointSeries(joint_stamps, joint_stamps, positions(joint_stamps))
-    metrics = evaluate_move(robot, Move('1', start=0.2, end=0.38), wrench, joints)
+    metrics = evaluate_move(robot, ExecutedMove('1', start=0.2, end=0.38), wrench, joints)
     assert metrics.samples == 181
     assert metrics.peak_force < 1e-9 and metrics.peak_moment < 1e-9
 
@@ -159,9 +132,9 @@ def test_a_move_takes_the_plan_its_trajectory_was_accepted_with():
               + samples(1.501, 1.8)
               + [status(101.8, SIM, 'done', stamp=1.73, trajectory_id=1)])
     moves = feed(MoveSegmenter(), events)
-    assert moves == [Move(trajectory_id='1', start=1.6, end=1.73, profile='com_bangbang',
-                          payload=4.0, predicted_peak_force=1888.0,
-                          predicted_peak_moment=944.0)]
+    assert moves == [ExecutedMove(trajectory_id='1', start=1.6, end=1.73,
+                                  profile='com_bangbang', payload=4.0,
+                                  predicted_peak_force=1888.0, predicted_peak_moment=944.0)]
     assert offline(events) == moves
 
 

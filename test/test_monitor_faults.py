@@ -12,31 +12,28 @@ from pathlib import Path
 import signal
 import time
 
-from delta_balance.bags import BagRecorder, read_bag
+from delta_balance import protocol
+from delta_balance.analysis.bags import BagRecorder, read_bag
 from delta_balance.commands.demo import NodeProcesses
-from delta_balance.nodes import interface, monitor_node
+from delta_balance.nodes import monitor_node, support
 from delta_balance.nodes.monitor_node import MonitorNode
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, WrenchStamped
+from helpers import force_plate
 import pytest
 from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
+from ros_helpers import hold_message, metrics_of, TIMEOUT
 import rosbags.rosbag2
 from sensor_msgs.msg import JointState
-from test_metrics import force_plate
-import test_monitor_node
-from test_monitor_node import metrics_of, TIMEOUT
-from test_sim_node import hold_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 RESEND = 3.0  # s between two sends of what a new sim may have missed
 HOLD = 0.5  # s, the moves measured before and after the sim is killed
 SAMPLED_BEFORE_KILL = 0.2  # s of the long hold's wrench heard before the sim is killed
 BIG = 200_000  # positions in one trajectory message: 1.6 MB, more than an mcap chunk
-# The monitor tests' fixtures: a robot, the paper's plan, the rig that plays sim and planner.
-robot, plan, rig = test_monitor_node.robot, test_monitor_node.plan, test_monitor_node.rig
 
 
 class Ear:
@@ -45,9 +42,9 @@ class Ear:
     def __init__(self, rig):
         self.rig = rig
         self.statuses = []
-        rig.create_subscription(DiagnosticArray, interface.MONITOR_STATUS,
+        rig.create_subscription(DiagnosticArray, protocol.MONITOR_STATUS,
                                 lambda array: self.statuses.append(metrics_of(array)),
-                                interface.LATCHED)
+                                support.LATCHED)
 
     def wait_for(self, message):
         self.rig.spin_until(lambda: any(s['message'] == message for s in self.statuses),
@@ -63,14 +60,14 @@ def start_monitor(rig, context, bag):
     return monitor
 
 
-def measure_a_move(rig, plan):
+def measure_a_move(rig, paper_plan):
     """Play the paper's move; return its metrics, which must be a normal move's."""
     count = len(rig.metrics)
-    rig.play_move(plan, 1, *force_plate(plan))
+    rig.play_move(paper_plan, 1, *force_plate(paper_plan))
     rig.spin_until(lambda: len(rig.metrics) > count, 'the metrics of the move')
     metrics = metrics_of(rig.metrics[-1])
     assert (metrics['level'], metrics['interrupted']) == (DiagnosticStatus.OK, 'false')
-    assert metrics['samples'] == str(len(plan.t))
+    assert metrics['samples'] == str(len(paper_plan.t))
     return metrics
 
 
@@ -80,7 +77,7 @@ def stop_monitor(rig, monitor):
 
 
 def test_an_existing_bag_is_left_as_it_was_and_a_new_name_taken(
-        rclpy_context, rig, tmp_path, robot, plan):
+        rclpy_context, rig, tmp_path, robot, paper_plan):
     bag = tmp_path / 'bag'
     with BagRecorder(bag) as old:
         old.write('/delta/goal', 'geometry_msgs/msg/PointStamped',
@@ -90,14 +87,14 @@ def test_an_existing_bag_is_left_as_it_was_and_a_new_name_taken(
     monitor = start_monitor(rig, rclpy_context, bag)
     recording = ear.wait_for('recording')
     assert (recording['level'], recording['bag_path']) == (DiagnosticStatus.OK, f'{bag}_1')
-    measure_a_move(rig, plan)
+    measure_a_move(rig, paper_plan)
     stop_monitor(rig, monitor)
     assert {path: path.read_bytes() for path in bag.rglob('*')} == before
     assert read_bag(f'{bag}_1', robot.joint_names).counts['/delta/base_wrench'] > 0
 
 
 def test_a_read_only_destination_is_an_error_and_moves_are_still_measured(
-        rclpy_context, rig, plan, capfd):
+        rclpy_context, rig, paper_plan, capfd):
     # sysfs refuses a new folder to root too (EPERM), where chmod 0555 would not.
     bag = Path('/sys/delta_balance_test_bag')
     ear = Ear(rig)
@@ -105,7 +102,7 @@ def test_a_read_only_destination_is_an_error_and_moves_are_still_measured(
     refused = ear.wait_for('not recording')
     assert refused['level'] == DiagnosticStatus.ERROR and str(bag) in refused['error']
     assert f'not recording: cannot create the bag {bag}' in capfd.readouterr().err
-    measure_a_move(rig, plan)
+    measure_a_move(rig, paper_plan)
     assert not bag.exists()
     stop_monitor(rig, monitor)
 
@@ -130,17 +127,17 @@ class FullDiskWriter(rosbags.rosbag2.Writer):
 @pytest.fixture
 def full_disk(monkeypatch):
     """Record on a full disk, and retry soon after a failure."""
-    monkeypatch.setattr('delta_balance.bags.Writer', FullDiskWriter)
+    monkeypatch.setattr('delta_balance.analysis.bags.Writer', FullDiskWriter)
     monkeypatch.setattr(FullDiskWriter, 'full', True)
     monkeypatch.setattr(monitor_node, 'RETRY_PERIOD', 0.5)
 
 
 def test_a_full_disk_is_an_error_then_recording_resumes_in_a_new_bag(
-        rclpy_context, rig, tmp_path, robot, plan, full_disk, capfd):
+        rclpy_context, rig, tmp_path, robot, paper_plan, full_disk, capfd):
     bag = tmp_path / 'bag'
     ear = Ear(rig)
-    trajectories = rig.create_publisher(JointTrajectory, interface.JOINT_TRAJECTORY,
-                                        interface.RELIABLE)
+    trajectories = rig.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
+                                        support.RELIABLE)
     monitor = start_monitor(rig, rclpy_context, bag)
     rig.spin_until(lambda: trajectories.get_subscription_count(), 'the monitor')
     trajectories.publish(JointTrajectory(points=[JointTrajectoryPoint(
@@ -150,7 +147,7 @@ def test_a_full_disk_is_an_error_then_recording_resumes_in_a_new_bag(
     assert f'cannot write to the bag {bag}: No space left on device' in refused['error']
     assert 'left without its index' in refused['error']  # no room to close it either
     assert 'not recording' in capfd.readouterr().err
-    measure_a_move(rig, plan)  # measured while nothing can be recorded
+    measure_a_move(rig, paper_plan)  # measured while nothing can be recorded
 
     FullDiskWriter.full = False  # space freed
     ear.statuses.clear()
@@ -193,13 +190,13 @@ class CellProbe:
         self.statuses = []
         self.joint_state = None
         self.wrench_stamp = -math.inf  # of the latest base wrench heard
-        self.trajectories = rig.create_publisher(JointTrajectory, interface.JOINT_TRAJECTORY,
-                                                 interface.RELIABLE)
-        rig.create_subscription(DiagnosticArray, interface.SIM_STATUS, self._on_status,
-                                interface.RELIABLE)
-        rig.create_subscription(JointState, interface.JOINT_STATES, self._on_joint_state,
+        self.trajectories = rig.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
+                                                 support.RELIABLE)
+        rig.create_subscription(DiagnosticArray, protocol.SIM_STATUS, self._on_status,
+                                support.RELIABLE)
+        rig.create_subscription(JointState, protocol.JOINT_STATES, self._on_joint_state,
                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        rig.create_subscription(WrenchStamped, interface.BASE_WRENCH, self._on_wrench,
+        rig.create_subscription(WrenchStamped, protocol.BASE_WRENCH, self._on_wrench,
                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
 
     def _on_status(self, array):

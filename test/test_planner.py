@@ -1,18 +1,13 @@
 """The planner on the paper's move, and the physics its predictions must obey."""
 
-from delta_balance import load_robot, plan_move, PlanningError
-from delta_balance.kinematics import elbow_positions, forward_kinematics
-from delta_balance.mass_model import PointMasses
-from delta_balance.paper import compare_profiles, PAPER_MOVE
-from delta_balance.planner import LimitError, shortest_duration
-from delta_balance.robot import GRAVITY
+from delta_balance import plan_move, PlanningError
+from delta_balance.model.description import GRAVITY
+from delta_balance.model.kinematics import elbow_positions, forward_kinematics
+from delta_balance.model.mass_model import PointMasses
+from delta_balance.planning.paper import compare_profiles, PAPER_MOVE
+from delta_balance.planning.planner import LimitError, shortest_duration
 import numpy as np
 import pytest
-
-
-@pytest.fixture(scope='module')
-def robot():
-    return load_robot()
 
 
 def paper_plan(robot, profile='com_bangbang', payload=0.0, rate=1000.0, duration=None):

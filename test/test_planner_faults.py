@@ -14,11 +14,12 @@ import subprocess
 import time
 
 from delta_balance import load_robot, plan_move
+from delta_balance import protocol
 from delta_balance.commands.demo import executable, NodeProcesses
-from delta_balance.kinematics import inverse_kinematics
-from delta_balance.nodes import interface
+from delta_balance.model.kinematics import inverse_kinematics
+from delta_balance.nodes import support
 from delta_balance.nodes.cell_controller import status_values
-from delta_balance.paper import PAPER_MOVE
+from delta_balance.planning.paper import PAPER_MOVE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -45,21 +46,21 @@ class Probe(Node):
 
     def __init__(self, context):
         super().__init__('probe', namespace='delta', context=context)
-        self.goals = self.create_publisher(PointStamped, interface.GOAL, interface.RELIABLE)
-        self.payload = self.create_publisher(Float64, interface.PAYLOAD_MASS,
-                                             interface.LATCHED)
+        self.goals = self.create_publisher(PointStamped, protocol.GOAL, support.RELIABLE)
+        self.payload = self.create_publisher(Float64, protocol.PAYLOAD_MASS,
+                                             support.LATCHED)
         self.planner, self.sim, self.trajectories = [], [], []
-        self.create_subscription(DiagnosticArray, interface.PLANNER_STATUS, lambda message:
+        self.create_subscription(DiagnosticArray, protocol.PLANNER_STATUS, lambda message:
                                  self.planner.extend(map(status_values, message.status)),
-                                 interface.RELIABLE)
-        self.create_subscription(DiagnosticArray, interface.SIM_STATUS, lambda message:
+                                 support.RELIABLE)
+        self.create_subscription(DiagnosticArray, protocol.SIM_STATUS, lambda message:
                                  self.sim.extend(map(status_values, message.status)),
-                                 interface.RELIABLE)
-        self.create_subscription(JointTrajectory, interface.JOINT_TRAJECTORY,
-                                 self.trajectories.append, interface.RELIABLE)
+                                 support.RELIABLE)
+        self.create_subscription(JointTrajectory, protocol.JOINT_TRAJECTORY,
+                                 self.trajectories.append, support.RELIABLE)
         self.last_state = None  # time.monotonic() of the latest joint state
-        self.create_subscription(JointState, interface.JOINT_STATES, self._on_state,
-                                 interface.SENSOR_DATA)
+        self.create_subscription(JointState, protocol.JOINT_STATES, self._on_state,
+                                 support.SENSOR_DATA)
         self.spinner = SingleThreadedExecutor(context=context)
         self.spinner.add_node(self)
 
@@ -74,7 +75,7 @@ class Probe(Node):
 
     def publish_goal(self, point):
         goal = PointStamped()
-        goal.header.frame_id = interface.BASE_FRAME
+        goal.header.frame_id = protocol.BASE_FRAME
         goal.point.x, goal.point.y, goal.point.z = (float(value) for value in point)
         self.goals.publish(goal)
 

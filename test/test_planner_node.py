@@ -10,13 +10,14 @@ condition with a generous timeout, never a sleep.
 import math
 import time
 
-from delta_balance import load_robot, plan_move
-from delta_balance.kinematics import forward_kinematics, inverse_kinematics
-from delta_balance.mass_model import centre_of_mass, PointMasses
-from delta_balance.nodes import interface
+from delta_balance import plan_move
+from delta_balance import protocol
+from delta_balance.model.kinematics import forward_kinematics, inverse_kinematics
+from delta_balance.model.mass_model import centre_of_mass, PointMasses
+from delta_balance.nodes import support
 from delta_balance.nodes.planner_node import PlannerNode
-from delta_balance.paper import PAPER_MOVE
-from delta_balance.planner import LimitError
+from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.planner import LimitError
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -55,23 +56,23 @@ class Cell(Node):
     def __init__(self, context, robot):
         super().__init__('cell', namespace='delta', context=context)
         self.robot = robot
-        self.goals = self.create_publisher(PointStamped, interface.GOAL, interface.RELIABLE)
-        self.payload = self.create_publisher(Float64, interface.PAYLOAD_MASS,
-                                             interface.LATCHED)
-        self.joint_states = self.create_publisher(JointState, interface.JOINT_STATES,
-                                                  interface.SENSOR_DATA)
-        self.sim_status = self.create_publisher(DiagnosticArray, interface.SIM_STATUS,
-                                                interface.RELIABLE)
+        self.goals = self.create_publisher(PointStamped, protocol.GOAL, support.RELIABLE)
+        self.payload = self.create_publisher(Float64, protocol.PAYLOAD_MASS,
+                                             support.LATCHED)
+        self.joint_states = self.create_publisher(JointState, protocol.JOINT_STATES,
+                                                  support.SENSOR_DATA)
+        self.sim_status = self.create_publisher(DiagnosticArray, protocol.SIM_STATUS,
+                                                support.RELIABLE)
         self.state = self.joint_state_at(robot.home)
         self.states_sent = 0
         self.create_timer(STATE_PERIOD, self._publish_state)
         self.answer = True
         self.trajectories, self.statuses = [], []
         self.trajectory_subscription = self.create_subscription(
-            JointTrajectory, interface.JOINT_TRAJECTORY, self._on_trajectory,
-            interface.RELIABLE)
-        self.create_subscription(DiagnosticArray, interface.PLANNER_STATUS,
-                                 self.statuses.append, interface.RELIABLE)
+            JointTrajectory, protocol.JOINT_TRAJECTORY, self._on_trajectory,
+            support.RELIABLE)
+        self.create_subscription(DiagnosticArray, protocol.PLANNER_STATUS,
+                                 self.statuses.append, support.RELIABLE)
         self.set_client = self.create_client(SetParameters, 'planner_node/set_parameters')
         self.get_client = self.create_client(GetParameters, 'planner_node/get_parameters')
         self.spinner = SingleThreadedExecutor(context=context)
@@ -116,9 +117,9 @@ class Cell(Node):
         self.spinner.add_node(planner)
         self.spin_until(lambda: self.goals.get_subscription_count() > 0
                         and self.count_publishers(self.resolve_topic_name(
-                            interface.PLANNER_STATUS)) > 0
+                            protocol.PLANNER_STATUS)) > 0
                         and self.count_publishers(self.resolve_topic_name(
-                            interface.JOINT_TRAJECTORY)) > 0
+                            protocol.JOINT_TRAJECTORY)) > 0
                         and self.set_client.service_is_ready(), 'the planner')
         self.spin_until(lambda: all(sub.get_publisher_count() > 0
                                     for sub in self.subscriptions), 'the planner topics')
@@ -129,7 +130,7 @@ class Cell(Node):
         self.spin_until(lambda: self.states_sent > sent + 5, 'joint states')
         return planner
 
-    def send_goal(self, point, frame_id=interface.BASE_FRAME):
+    def send_goal(self, point, frame_id=protocol.BASE_FRAME):
         """Publish a goal; return its status as a dict (with ``level`` and ``message``)."""
         goal = PointStamped()
         goal.header.frame_id = frame_id
@@ -164,11 +165,6 @@ class Cell(Node):
         future = self.get_client.call_async(GetParameters.Request(names=list(names)))
         self.spin_until(future.done, f'GetParameters {names}')
         return [parameter_value_to_python(value) for value in future.result().values]
-
-
-@pytest.fixture(scope='module')
-def robot():
-    return load_robot()
 
 
 @pytest.fixture
@@ -249,10 +245,10 @@ def assert_refused_then_planned(cell, refused, why, valid_goal=PAPER_MOVE.goal):
 
 @pytest.mark.parametrize('goal, frame_id, why', [
     (PAPER_MOVE.goal, 'world', "goal frame 'world' is not 'delta_base'"),
-    ((0.1, math.nan, -1.0), interface.BASE_FRAME, 'must be finite'),
-    ((math.inf, 0.0, -1.0), interface.BASE_FRAME, 'must be finite'),
+    ((0.1, math.nan, -1.0), protocol.BASE_FRAME, 'must be finite'),
+    ((math.inf, 0.0, -1.0), protocol.BASE_FRAME, 'must be finite'),
     ((0.0, 0.0, -math.inf), '', 'must be finite'),
-    ((0.0, 0.0, -3.0), interface.BASE_FRAME, 'goal: platform position [0.0, 0.0, -3.0] m '
+    ((0.0, 0.0, -3.0), protocol.BASE_FRAME, 'goal: platform position [0.0, 0.0, -3.0] m '
      'is out of reach'),
 ], ids=['wrong frame', 'NaN', '+inf', '-inf', 'outside the workspace'])
 def test_a_bad_goal_is_refused_and_the_next_one_planned(cell, goal, frame_id, why):
@@ -360,13 +356,13 @@ def test_one_move_at_a_time_the_next_goal_is_refused_busy_until_done(cell):
 def test_a_goal_without_a_trajectory_subscriber_is_refused_not_lost(cell):
     cell.start_planner()
     cell.destroy_subscription(cell.trajectory_subscription)
-    topic = cell.resolve_topic_name(interface.JOINT_TRAJECTORY)
+    topic = cell.resolve_topic_name(protocol.JOINT_TRAJECTORY)
     cell.spin_until(lambda: cell.count_subscribers(topic) == 0, 'the subscriber to go')
     refused = cell.send_goal(PAPER_MOVE.goal)
     assert refused['level'] == DiagnosticStatus.ERROR and refused['transient'] == 'true'
     assert 'no subscriber of /delta/joint_trajectory' in refused['message']
     cell.trajectory_subscription = cell.create_subscription(
-        JointTrajectory, interface.JOINT_TRAJECTORY, cell._on_trajectory, interface.RELIABLE)
+        JointTrajectory, protocol.JOINT_TRAJECTORY, cell._on_trajectory, support.RELIABLE)
     cell.spin_until(lambda: cell.send_goal(PAPER_MOVE.goal)['level'] == DiagnosticStatus.OK,
                     'a goal planned once the subscriber is back')
     assert all('no subscriber' in status.status[0].message for status in cell.statuses[:-1])

@@ -2,8 +2,8 @@
 
 import copy
 
-from delta_balance.robot import (default_robot_path, load_robot, robot_from_dict,
-                                 RobotDescriptionError)
+from delta_balance.model.description import (default_robot_path, load_robot, robot_from_dict,
+                                             RobotDescriptionError)
 import pytest
 import yaml
 

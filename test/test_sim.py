@@ -9,12 +9,12 @@ import json
 
 from delta_balance import load_robot, plan_move
 from delta_balance.cli import main
-from delta_balance.dynamics import static_wrench
-from delta_balance.kinematics import inverse_kinematics
-from delta_balance.mass_model import centre_of_mass, PointMasses
-from delta_balance.paper import BALANCED, BASELINE, PAPER_MOVE
-from delta_balance.robot import default_robot_path, GRAVITY, robot_from_dict
-from delta_balance.robot import RobotDescriptionError
+from delta_balance.model.description import default_robot_path, GRAVITY, robot_from_dict
+from delta_balance.model.description import RobotDescriptionError
+from delta_balance.model.dynamics import static_wrench
+from delta_balance.model.kinematics import inverse_kinematics
+from delta_balance.model.mass_model import centre_of_mass, PointMasses
+from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE
 from delta_balance.sim import DeltaSim, simulate
 from delta_balance.sim.compare import case_table, simulate_paper_cases
 import numpy as np

@@ -8,13 +8,11 @@ does not run in real time, which makes the moves quick; every wait is on a condi
 
 import math
 
-from builtin_interfaces.msg import Duration, Time
-from delta_balance.mass_model import PointMasses
-from delta_balance.nodes import interface
+from delta_balance import protocol
+from delta_balance.model.description import GRAVITY
+from delta_balance.model.mass_model import PointMasses
+from delta_balance.nodes import support
 from delta_balance.nodes.sim_node import SimNode
-from delta_balance.paper import PAPER_MOVE
-from delta_balance.planner import plan_move
-from delta_balance.robot import GRAVITY, load_robot
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
@@ -24,10 +22,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_helpers import hold_message, trajectory_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 TIMEOUT = 60.0  # s of wall time for any one condition, generous for a loaded 2-core CI
 NANOSECONDS = 1_000_000_000
@@ -46,12 +45,12 @@ class Probe:
         self.statuses = []
         self.joint_state = None
         self.trajectories = self.node.create_publisher(
-            JointTrajectory, interface.JOINT_TRAJECTORY, interface.RELIABLE)
-        self.payload = self.node.create_publisher(Float64, interface.PAYLOAD_MASS,
-                                                  interface.LATCHED)
+            JointTrajectory, protocol.JOINT_TRAJECTORY, support.RELIABLE)
+        self.payload = self.node.create_publisher(Float64, protocol.PAYLOAD_MASS,
+                                                  support.LATCHED)
         self.status_subscription = self.node.create_subscription(
-            DiagnosticArray, interface.SIM_STATUS, self._on_status, interface.RELIABLE)
-        self.node.create_subscription(JointState, interface.JOINT_STATES,
+            DiagnosticArray, protocol.SIM_STATUS, self._on_status, support.RELIABLE)
+        self.node.create_subscription(JointState, protocol.JOINT_STATES,
                                       self._on_joint_state, QoSProfile(
                                           depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.spin_until(lambda: self.trajectories.get_subscription_count()
@@ -114,30 +113,6 @@ class Probe:
         self.joint_state = message
 
 
-def trajectory_message(joint_names, times, positions, velocities=None, accelerations=None,
-                       stamp_ns=0):
-    """Build a JointTrajectory message, one point per time."""
-    message = JointTrajectory(joint_names=list(joint_names))
-    message.header.stamp = Time(sec=stamp_ns // NANOSECONDS, nanosec=stamp_ns % NANOSECONDS)
-    for index, time in enumerate(times):
-        nanoseconds = round(time * NANOSECONDS)
-        point = JointTrajectoryPoint(
-            positions=[float(value) for value in positions[index]],
-            time_from_start=Duration(sec=nanoseconds // NANOSECONDS,
-                                     nanosec=nanoseconds % NANOSECONDS))
-        if velocities is not None:
-            point.velocities = [float(value) for value in velocities[index]]
-        if accelerations is not None:
-            point.accelerations = [float(value) for value in accelerations[index]]
-        message.points.append(point)
-    return message
-
-
-def hold_message(robot, positions, duration=0.05, stamp_ns=0):
-    """Stay at ``positions`` for ``duration`` s: a valid trajectory from where the robot is."""
-    return trajectory_message(robot.joint_names, [duration], [positions], stamp_ns=stamp_ns)
-
-
 @pytest.fixture
 def make_probe(rclpy_context):
     """Start a SimNode with these parameters (real_time false unless given) and a Probe."""
@@ -153,16 +128,6 @@ def make_probe(rclpy_context):
     yield make
     for probe in probes:
         probe.close()
-
-
-@pytest.fixture(scope='module')
-def robot():
-    return load_robot()
-
-
-@pytest.fixture(scope='module')
-def paper_plan(robot):
-    return plan_move(robot, PAPER_MOVE.start, PAPER_MOVE.goal, PAPER_MOVE.duration)
 
 
 def plan_message(plan, stamp_ns=0):
@@ -288,7 +253,7 @@ def test_a_flood_of_trajectories_leaves_the_running_move_and_the_node_alone(make
     assert sorted(answers) == list(range(1, after['trajectory_id'] + 1))
     flood = [answers[number] for number in range(running['trajectory_id'] + 1,
                                                  after['trajectory_id'])]
-    assert interface.RELIABLE.depth <= len(flood) <= FLOOD
+    assert support.RELIABLE.depth <= len(flood) <= FLOOD
     for (status, *more) in flood:
         assert not more and (status['message'], status['reason']) == ('rejected', 'busy'), \
             (status, more)
@@ -298,8 +263,8 @@ def test_a_flood_of_trajectories_leaves_the_running_move_and_the_node_alone(make
 @pytest.mark.parametrize('real_time, rate', [(False, 500.0), (True, 1000.0)])
 def test_publishes_the_wrench_at_the_rate_in_sim_time(make_probe, robot, real_time, rate):
     probe = make_probe(real_time=real_time, rate=rate)
-    wrenches = probe.record(WrenchStamped, interface.BASE_WRENCH)
-    clock = probe.record(Clock, interface.CLOCK)
+    wrenches = probe.record(WrenchStamped, protocol.BASE_WRENCH)
+    clock = probe.record(Clock, protocol.CLOCK)
     probe.spin_until(lambda: len(wrenches) > 500, '500 wrenches')
     assert {wrench.header.frame_id for wrench in wrenches} == {'delta_base'}
     stamps = np.array([wrench.header.stamp.sec * NANOSECONDS + wrench.header.stamp.nanosec
@@ -320,7 +285,7 @@ def test_publishes_the_wrench_at_the_rate_in_sim_time(make_probe, robot, real_ti
 
 def test_carries_the_payload_it_is_told(make_probe, robot):
     probe = make_probe()
-    wrenches = probe.record(WrenchStamped, interface.BASE_WRENCH)
+    wrenches = probe.record(WrenchStamped, protocol.BASE_WRENCH)
     loaded = PointMasses.of(robot, 4.0).weight * GRAVITY[2]
     probe.payload.publish(Float64(data=4.0))
     probe.spin_until(lambda: wrenches and abs(wrenches[-1].wrench.force.z - loaded) < 0.5,

@@ -1,7 +1,7 @@
 """Rest-to-rest time laws: boundary conditions, derivatives, peaks, and adding a law."""
 
 from delta_balance import load_robot, plan_move
-from delta_balance.time_laws import TIME_LAWS
+from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
 import pytest
 

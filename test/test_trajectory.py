@@ -3,8 +3,8 @@
 import math
 
 from delta_balance import load_robot, plan_move
-from delta_balance.paper import PAPER_MOVE
-from delta_balance.trajectory import make_trajectory, TrajectoryError
+from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.trajectory import make_trajectory, TrajectoryError
 import numpy as np
 import pytest
 

@@ -2,7 +2,7 @@
 Measure every move of a bag recorded by monitor_node: tared shaking force and moment.
 
 The moves, the tare and the figures are recomputed from the recorded wrench, joint states
-and statuses with delta_balance.metrics, the code the monitor measured them with live.
+and statuses with delta_balance.analysis.shaking, the code the monitor measured them with live.
 --plot DIR draws the shaking force and moment magnitudes against the time from each move's
 start, one figure per payload with every profile overlaid (as in the paper's Fig. 5 to 7).
 """
@@ -10,9 +10,9 @@ start, one figure per payload with every profile overlaid (as in the paper's Fig
 import json
 from pathlib import Path
 
-from delta_balance.bags import read_bag
-from delta_balance.metrics import evaluate_move, segment_moves
-from delta_balance.robot import load_robot
+from delta_balance.analysis.bags import read_bag
+from delta_balance.analysis.shaking import measure_moves
+from delta_balance.model.description import load_robot
 
 # (title, key, width, format) of each column of the table
 COLUMNS = (('move', 'trajectory_id', 5, ''), ('profile', 'profile', 17, ''),
@@ -35,8 +35,7 @@ def add_arguments(parser):
 def run(args):
     robot = load_robot(args.robot)
     contents = read_bag(args.bag, robot.joint_names)
-    measured = [evaluate_move(robot, move, contents.wrench, contents.joints)
-                for move in segment_moves(contents.statuses, contents.wrench)]
+    measured = measure_moves(robot, contents.statuses, contents.wrench, contents.joints)
     figures = plot_moves(measured, args.plot) if args.plot else []
     rows = [metrics.figures() for metrics in measured]
     if args.json:

@@ -9,8 +9,8 @@ planned for 0 kg while carrying 4 kg) and the measured peaks stand beside the mo
 
 import json
 
-from delta_balance.paper import compare_profiles, PAPER_MOVE, PAPER_PAYLOADS, summary
-from delta_balance.robot import load_robot
+from delta_balance.model.description import load_robot
+from delta_balance.planning.paper import compare_profiles, PAPER_MOVE, PAPER_PAYLOADS, summary
 
 # (title, key, width, format) of each column of the --sim table
 SIM_COLUMNS = (('profile', 'profile', 17, ''), ('kg', 'payload', 4, '.0f'),

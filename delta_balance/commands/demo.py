@@ -20,11 +20,11 @@ import subprocess
 import sys
 import time
 
-from delta_balance.bags import read_bag
+from delta_balance.analysis.bags import read_bag
+from delta_balance.analysis.shaking import measure_moves
 from delta_balance.cell import CellError, paper_scenario, progress_line, results_table
 from delta_balance.commands.analyze import plot_moves
-from delta_balance.metrics import evaluate_move, segment_moves
-from delta_balance.robot import default_robot_path, load_robot
+from delta_balance.model.description import config_directory, load_robot
 
 NODES = ('planner_node', 'sim_node', 'monitor_node')
 STOP_TIMEOUT = 15.0  # s for a node to exit after SIGINT before it is killed
@@ -111,8 +111,7 @@ def report(results, output):
         [result.as_dict() for result in results], indent=1) + '\n', encoding='utf-8')
     robot = load_robot()
     contents = read_bag(output / 'bag', robot.joint_names)
-    measured = [evaluate_move(robot, move, contents.wrench, contents.joints)
-                for move in segment_moves(contents.statuses, contents.wrench)]
+    measured = measure_moves(robot, contents.statuses, contents.wrench, contents.joints)
     live = {str(result.trajectory_id): result.peak_force for result in results}
     gaps = [abs(metrics.peak_force - live[metrics.move.trajectory_id])
             for metrics in measured if metrics.move.trajectory_id in live]
@@ -136,7 +135,7 @@ class NodeProcesses:
     def __init__(self, environment, logs):
         self.environment = dict(os.environ, **environment)
         self.logs = logs
-        self.config = default_robot_path().parent
+        self.config = config_directory()
         self.processes = {}
 
     def start(self, name, parameters=()):

@@ -8,9 +8,9 @@ The move starts and ends at rest; the profile says which point moves on a straig
 import json
 
 from delta_balance.cli import point, positive_float
-from delta_balance.paper import summary
-from delta_balance.planner import plan_move, PROFILES
-from delta_balance.robot import load_robot
+from delta_balance.model.description import load_robot
+from delta_balance.planning.paper import summary
+from delta_balance.planning.planner import plan_move, PROFILES
 import numpy as np
 
 

@@ -7,9 +7,10 @@ platform's path dashed in blue.
 """
 
 from delta_balance.cli import point, positive_float
-from delta_balance.paper import BALANCED, PAPER_MOVE
-from delta_balance.planner import plan_move, PROFILES
-from delta_balance.robot import load_robot
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.model.description import load_robot
+from delta_balance.planning.paper import BALANCED, PAPER_MOVE
+from delta_balance.planning.planner import plan_move, PROFILES
 
 
 def add_arguments(parser):
@@ -35,7 +36,7 @@ def run(args):
     from delta_balance.sim.render import render_move
 
     if not 16 <= args.size <= 4096:
-        raise ValueError(f'--size {args.size} must be between 16 and 4096 pixels')
+        raise DeltaBalanceError(f'--size {args.size} must be between 16 and 4096 pixels')
     robot = load_robot(args.robot)
     plan = plan_move(robot, args.start, args.goal, args.duration, payload=args.payload,
                      profile=args.profile)

@@ -17,9 +17,10 @@ joint state).  Run it with
 import sys
 import time
 
-from delta_balance.cell import (CellError, MoveResult, paper_scenario, progress_line,
-                                results_table)
-from delta_balance.nodes import interface
+from delta_balance import protocol
+from delta_balance.cell import CellError, MoveResult, paper_scenario, progress_line, results_table
+from delta_balance.nodes import support
+from delta_balance.protocol import Event, Key, TRUE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.srv import SetParameters
@@ -33,11 +34,11 @@ from std_msgs.msg import Float64
 
 PLANNER, SIM, MONITOR = 'planner_node', 'sim_node', 'monitor_node'
 # Who must subscribe to what before the first goal: the nodes have started.
-SUBSCRIBERS = ((PLANNER, interface.GOAL), (PLANNER, interface.PAYLOAD_MASS),
-               (SIM, interface.PAYLOAD_MASS), (SIM, interface.JOINT_TRAJECTORY),
-               (MONITOR, interface.GOAL), (MONITOR, interface.PAYLOAD_MASS),
-               (MONITOR, interface.BASE_WRENCH), (MONITOR, interface.JOINT_STATES),
-               (MONITOR, interface.PLANNER_STATUS), (MONITOR, interface.SIM_STATUS))
+SUBSCRIBERS = ((PLANNER, protocol.GOAL), (PLANNER, protocol.PAYLOAD_MASS),
+               (SIM, protocol.PAYLOAD_MASS), (SIM, protocol.JOINT_TRAJECTORY),
+               (MONITOR, protocol.GOAL), (MONITOR, protocol.PAYLOAD_MASS),
+               (MONITOR, protocol.BASE_WRENCH), (MONITOR, protocol.JOINT_STATES),
+               (MONITOR, protocol.PLANNER_STATUS), (MONITOR, protocol.SIM_STATUS))
 READY_TIMEOUT = 60.0  # s for the three nodes to start and discover each other
 STEP_TIMEOUT = 20.0  # s for each answer during a move
 HOMING_ANSWER_TIMEOUT = 2.0  # s for the sim's and the monitor's answers to a homing attempt
@@ -54,20 +55,20 @@ class CellController(Node):
         """``watch()``, called while waiting, may raise CellError (a node has died)."""
         super().__init__('cell_controller', namespace=namespace, context=context)
         self._watch = watch
-        self._goal = self.create_publisher(PointStamped, interface.GOAL, interface.RELIABLE)
-        self._payload = self.create_publisher(Float64, interface.PAYLOAD_MASS,
-                                              interface.LATCHED)
+        self._goal = self.create_publisher(PointStamped, protocol.GOAL, support.RELIABLE)
+        self._payload = self.create_publisher(Float64, protocol.PAYLOAD_MASS,
+                                              support.LATCHED)
         self._planner_parameters = self.create_client(SetParameters,
                                                       f'{PLANNER}/set_parameters')
-        self.statuses = {topic: [] for topic in (interface.PLANNER_STATUS, interface.SIM_STATUS,
-                                                 interface.MONITOR_METRICS)}
+        self.statuses = {topic: [] for topic in (protocol.PLANNER_STATUS, protocol.SIM_STATUS,
+                                                 protocol.MONITOR_METRICS)}
         self._subscriptions_in = [
             self.create_subscription(DiagnosticArray, topic, received.append,
-                                     interface.RELIABLE)
+                                     support.RELIABLE)
             for topic, received in self.statuses.items()]
         self._joint_state = None
         self._joint_states = self.create_subscription(
-            JointState, interface.JOINT_STATES, self._on_joint_state, interface.SENSOR_DATA)
+            JointState, protocol.JOINT_STATES, self._on_joint_state, support.SENSOR_DATA)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self)
         self._sent = {'payload': None, 'profile': None, 'move_duration': None}
@@ -110,7 +111,7 @@ class CellController(Node):
         self.spin_until(self._planner_parameters.service_is_ready,
                         f'the parameter service of {PLANNER}', timeout)
         self.spin_until(lambda: self._joint_state is not None,
-                        f'{interface.JOINT_STATES} from {SIM}', timeout)
+                        f'{protocol.JOINT_STATES} from {SIM}', timeout)
         self.destroy_subscription(self._joint_states)  # one proves the sim steps; 1 kHz costs
 
     def play_move(self, move, timeout=STEP_TIMEOUT):
@@ -143,39 +144,39 @@ class CellController(Node):
         """Send the goal and follow it; ``answer_timeout`` for the sim's and monitor's."""
         seen = {topic: len(received) for topic, received in self.statuses.items()}
         goal = PointStamped()
-        goal.header.frame_id = interface.BASE_FRAME
+        goal.header.frame_id = protocol.BASE_FRAME
         goal.header.stamp = self.get_clock().now().to_msg()
         goal.point.x, goal.point.y, goal.point.z = (float(value) for value in move.goal)
         self._goal.publish(goal)
 
-        planned = self._next(interface.PLANNER_STATUS, seen, lambda status: True,
+        planned = self._next(protocol.PLANNER_STATUS, seen, lambda status: True,
                              f'the planner status of {move.label}', timeout)
         if planned['level'] != DiagnosticStatus.OK:
             # A transient refusal (no current state, no trajectory subscriber yet, busy) is
             # the chain not answering yet: the homing move is sent again.
-            error = Unheard if planned.get('transient') == 'true' else CellError
+            error = Unheard if planned.get(Key.TRANSIENT) == TRUE else CellError
             raise error(f'the planner refused {move.label}: {planned["message"]}')
-        if planned['profile'] != move.profile or float(planned['payload']) != move.payload:
+        if planned[Key.PROFILE] != move.profile or float(planned[Key.PAYLOAD]) != move.payload:
             raise Unheard(f'{move.label} was planned as {planned["profile"]} with '
                           f'{planned["payload"]} kg')
-        answer = self._next(interface.SIM_STATUS, seen,
-                            lambda status: status['message'] in ('accepted', 'rejected'),
+        answer = self._next(protocol.SIM_STATUS, seen,
+                            lambda status: status['message'] in (Event.ACCEPTED, Event.REJECTED),
                             f'{SIM} to accept {move.label}', answer_timeout)
-        if answer['message'] != 'accepted':
+        if answer['message'] != Event.ACCEPTED:
             raise CellError(f'{SIM} rejected {move.label}: {answer.get("reason")}')
-        if float(answer['payload']) != move.payload:
+        if float(answer[Key.PAYLOAD]) != move.payload:
             raise Unheard(f'{SIM} carries {answer["payload"]} kg for {move.label}')
-        trajectory_id = answer['trajectory_id']
-        done = self._next(interface.SIM_STATUS, seen,
-                          lambda status: status['message'] == 'done'
-                          and status['trajectory_id'] == trajectory_id,
+        trajectory_id = answer[Key.TRAJECTORY_ID]
+        done = self._next(protocol.SIM_STATUS, seen,
+                          lambda status: status['message'] == Event.DONE
+                          and status[Key.TRAJECTORY_ID] == trajectory_id,
                           f'{SIM} to finish trajectory {trajectory_id} ({move.label})',
                           timeout)
-        metrics = self._next(interface.MONITOR_METRICS, seen,
-                             lambda status: status['trajectory_id'] == trajectory_id,
+        metrics = self._next(protocol.MONITOR_METRICS, seen,
+                             lambda status: status[Key.TRAJECTORY_ID] == trajectory_id,
                              f'{MONITOR} metrics of trajectory {trajectory_id} '
                              f'({move.label})', answer_timeout)
-        if metrics['profile'] != move.profile:
+        if metrics[Key.PROFILE] != move.profile:
             raise Unheard(f'{MONITOR} measured trajectory {trajectory_id} without the '
                           f'planner status of {move.label}')
         return MoveResult.from_statuses(move, planned, done, metrics)

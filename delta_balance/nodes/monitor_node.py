@@ -3,12 +3,11 @@ monitor_node: record every topic of the suite to a bag, and measure the shaking 
 
 Each topic of the contract is subscribed raw: the CDR bytes go to the bag as they came, with
 their receive time, and the few the metrics need (wrench, joint states, statuses) are
-decoded by :mod:`delta_balance.bags`, the code ``delta-balance analyze`` reads the bag with.
-A move runs from the sim's ``executing`` to its ``done`` (see :mod:`delta_balance.metrics`);
-once the wrench and joint states have reached its end, its tared peak and RMS shaking
-force and moment go to /delta/monitor/metrics, level WARN if it was interrupted.  The bag
-is closed, and readable, when the node stops (SIGINT or SIGTERM included), with every
-message DDS had delivered by then.
+decoded by :mod:`delta_balance.analysis.bags`, as ``delta-balance analyze`` decodes the bag.
+Moves are cut by :mod:`delta_balance.analysis.segmenter`; once the wrench and joint states
+have reached a move's end, its tared figures go to /delta/monitor/metrics, level WARN if
+it was interrupted.  The bag is closed, and readable, when the node stops (SIGINT or
+SIGTERM included), with every message DDS had delivered by then.
 
 An existing bag path is never overwritten: a numbered free name is taken.  A bag that
 cannot be created or written (read-only or full disk) is an ERROR log and an ERROR
@@ -25,11 +24,16 @@ import json
 from pathlib import Path
 import time
 
-from delta_balance import bags
-from delta_balance.metrics import (evaluate_move, JointSeries, MoveSegmenter, SampleBuffer,
-                                   WrenchSeries)
-from delta_balance.nodes import interface
-from delta_balance.robot import load_robot, RobotDescriptionError
+from delta_balance import protocol
+from delta_balance.analysis import bags
+from delta_balance.analysis.buffer import SampleBuffer
+from delta_balance.analysis.records import JointSeries, WrenchSeries
+from delta_balance.analysis.segmenter import MoveSegmenter
+from delta_balance.analysis.shaking import evaluate_move
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.model.description import load_robot, RobotDescriptionError
+from delta_balance.nodes import support
+from delta_balance.protocol import Event, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -41,7 +45,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
-STATUS_NAME = 'delta_balance/monitor'
 # DiagnosticArray, latched: recording, or not and why.  Not recorded: a bag holds the topics
 # of interface's contract.
 # Best effort like the sensor-data publishers, but deep: a 1 kHz stream must wait in the
@@ -49,15 +52,15 @@ STATUS_NAME = 'delta_balance/monitor'
 STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
                     durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 RECORDED_TOPICS = (
-    (interface.GOAL, PointStamped, interface.RELIABLE),
-    (interface.PAYLOAD_MASS, Float64, interface.LATCHED),
-    (interface.JOINT_TRAJECTORY, JointTrajectory, interface.RELIABLE),
-    (interface.PLANNER_STATUS, DiagnosticArray, interface.RELIABLE),
-    (interface.JOINT_STATES, JointState, STREAM),
-    (interface.BASE_WRENCH, WrenchStamped, STREAM),
-    (interface.SIM_STATUS, DiagnosticArray, interface.RELIABLE),
-    (interface.MONITOR_METRICS, DiagnosticArray, interface.RELIABLE),
-    (interface.CLOCK, Clock, STREAM),
+    (protocol.GOAL, PointStamped, support.RELIABLE),
+    (protocol.PAYLOAD_MASS, Float64, support.LATCHED),
+    (protocol.JOINT_TRAJECTORY, JointTrajectory, support.RELIABLE),
+    (protocol.PLANNER_STATUS, DiagnosticArray, support.RELIABLE),
+    (protocol.JOINT_STATES, JointState, STREAM),
+    (protocol.BASE_WRENCH, WrenchStamped, STREAM),
+    (protocol.SIM_STATUS, DiagnosticArray, support.RELIABLE),
+    (protocol.MONITOR_METRICS, DiagnosticArray, support.RELIABLE),
+    (protocol.CLOCK, Clock, STREAM),
 )
 BUFFER_CAPACITY = 2 ** 17  # samples kept for cutting moves: 131 s at 1 kHz
 CHECK_PERIOD = 0.02  # s between takes of the streams and checks for moves ready to measure
@@ -73,7 +76,7 @@ PARAMETERS = (
 
 
 class MonitorNode(Node):
-    """Bag recorder and shaking meter; the measuring is :mod:`delta_balance.metrics`'s."""
+    """Bag recorder and shaking meter; the measuring is :mod:`delta_balance.analysis.shaking`'s."""
 
     EXECUTABLE = 'monitor_node'
 
@@ -85,8 +88,8 @@ class MonitorNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(
                 description=description + '; fixed at start', read_only=True))
         self.robot = load_robot(self.get_parameter('robot_description').value)
-        self._status = self.create_publisher(DiagnosticArray, interface.MONITOR_STATUS,
-                                             interface.LATCHED)
+        self._status = self.create_publisher(DiagnosticArray, protocol.MONITOR_STATUS,
+                                             support.LATCHED)
         self._bag_path = Path(self.get_parameter('bag_path').value or bags.default_bag_path())
         self._recorder = None
         self._retry_at = None  # monotonic time of the next attempt to record, if failed
@@ -98,12 +101,12 @@ class MonitorNode(Node):
         self._joints = SampleBuffer(JointSeries.WIDTH, BUFFER_CAPACITY)
         self._segmenter = MoveSegmenter()
         self._ended = []  # (move, receive time it ended), waiting for its last samples
-        self._metrics = self.create_publisher(DiagnosticArray, interface.MONITOR_METRICS,
-                                              interface.RELIABLE)
-        decoders = {interface.BASE_WRENCH: self._on_wrench,
-                    interface.JOINT_STATES: self._on_joint_state,
-                    interface.PLANNER_STATUS: self._on_statuses,
-                    interface.SIM_STATUS: self._on_statuses}
+        self._metrics = self.create_publisher(DiagnosticArray, protocol.MONITOR_METRICS,
+                                              support.RELIABLE)
+        decoders = {protocol.BASE_WRENCH: self._on_wrench,
+                    protocol.JOINT_STATES: self._on_joint_state,
+                    protocol.PLANNER_STATUS: self._on_statuses,
+                    protocol.SIM_STATUS: self._on_statuses}
         self._streams = []  # taken in batches by the timer, not one wake-up per message
         self._raw_subscriptions = [
             self._subscribe(name, message_type, qos, decoders.get(name))
@@ -134,7 +137,7 @@ class MonitorNode(Node):
                                       f'{recorder.path} instead')
         self.get_logger().info(f'recording to {recorder.path} ({recorder.storage})')
         self._recorder, self._retry_at = recorder, None
-        self._publish_status(DiagnosticStatus.OK, 'recording', bag_path=recorder.path,
+        self._publish_status(DiagnosticStatus.OK, Event.RECORDING, bag_path=recorder.path,
                              unrecorded=self.unrecorded)
 
     def _stop_recording(self, error):
@@ -149,14 +152,14 @@ class MonitorNode(Node):
     def _not_recording(self, reason):
         self._retry_at = time.monotonic() + RETRY_PERIOD
         self.get_logger().error(f'not recording: {reason}; next attempt in {RETRY_PERIOD:g} s')
-        self._publish_status(DiagnosticStatus.ERROR, 'not recording', bag_path=self._bag_path,
+        self._publish_status(DiagnosticStatus.ERROR, Event.NOT_RECORDING, bag_path=self._bag_path,
                              error=reason, unrecorded=self.unrecorded)
 
     def _publish_status(self, level, message, **values):
         if not self.context.ok():  # a bag failing as the node stops on a signal: logged only
             return
-        self._status.publish(interface.status_array(self.get_clock().now().to_msg(),
-                                                    STATUS_NAME, level, message, values))
+        self._status.publish(support.status_array(self.get_clock().now().to_msg(),
+                                                  Source.MONITOR, level, message, values))
 
     def destroy_node(self):
         """
@@ -167,7 +170,7 @@ class MonitorNode(Node):
         """
         if self._recorder is not None:  # what DDS delivered and no callback took yet
             for subscription, handle_message in self._raw_subscriptions:
-                for data, info in interface.take_all(subscription):
+                for data, info in support.take_all(subscription):
                     handle_message(data, info, decode=False)
         recorder, self._recorder = self._recorder, None
         failure = None
@@ -210,7 +213,7 @@ class MonitorNode(Node):
             subscription = self.create_subscription(
                 message_type, name, handle_message, qos, raw=True,
                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
-                callback_group=interface.ReadOnDemand())
+                callback_group=support.ReadOnDemand())
             self._streams.append((subscription, handle_message))
         else:
             subscription = self.create_subscription(message_type, name, handle_message, qos,
@@ -219,7 +222,7 @@ class MonitorNode(Node):
 
     def _take_streams(self):
         for subscription, handle_message in self._streams:
-            for data, info in interface.take_all(subscription):
+            for data, info in support.take_all(subscription):
                 handle_message(data, info)
 
     def _on_wrench(self, data, receive_time):
@@ -264,12 +267,12 @@ class MonitorNode(Node):
         try:
             metrics = evaluate_move(self.robot, move, WrenchSeries.from_rows(self._wrench.rows()),
                                     JointSeries.from_rows(self._joints.rows()))
-        except ValueError as error:  # joint states the robot cannot assemble
+        except DeltaBalanceError as error:  # joint states the robot cannot assemble
             self.get_logger().error(f'move {move.trajectory_id} not measured: {error}')
             return
         level = DiagnosticStatus.WARN if move.interrupted else DiagnosticStatus.OK
-        self._metrics.publish(interface.status_array(
-            self.get_clock().now().to_msg(), STATUS_NAME, level, 'move', metrics.figures()))
+        self._metrics.publish(support.status_array(
+            self.get_clock().now().to_msg(), Source.MONITOR, level, Event.MOVE, metrics.figures()))
         self.get_logger().info(
             f'move {move.trajectory_id} ({move.profile}, {move.payload:g} kg'
             f'{", interrupted" if move.interrupted else ""}): peak force '
@@ -278,7 +281,7 @@ class MonitorNode(Node):
 
 
 def main(argv=None):
-    interface.run_node(MonitorNode, __doc__.strip().splitlines()[0], argv)
+    support.run_node(MonitorNode, __doc__.strip().splitlines()[0], argv)
 
 
 if __name__ == '__main__':

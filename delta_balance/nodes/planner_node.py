@@ -30,10 +30,13 @@ import math
 import time
 
 from builtin_interfaces.msg import Duration
-from delta_balance.kinematics import forward_kinematics
-from delta_balance.nodes import interface
-from delta_balance.planner import LimitError, plan_move, PROFILES
-from delta_balance.robot import check_payload, load_robot, RobotDescriptionError
+from delta_balance import protocol
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
+from delta_balance.model.kinematics import forward_kinematics
+from delta_balance.nodes import support
+from delta_balance.planning.planner import LimitError, plan_move, PROFILES
+from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -43,8 +46,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-STATUS_NAME = 'delta_balance/planner'
-NANOSECONDS = 1_000_000_000
 # s past a move's end before a sim that never answered it is given up on: long enough
 # for a sim that runs late on a loaded machine, short enough after a sim restart.
 IN_FLIGHT_GRACE = 5.0
@@ -56,14 +57,14 @@ PARAMETERS = (
      'status for comparison: ' + ', '.join(PROFILES), False),
     ('move_duration', 0.1264, 'duration of every move, s (> 0)', False),
     ('sample_rate', 1000.0, 'trajectory points per second, Hz (> 0)', False),
-    ('frame_id', interface.BASE_FRAME, 'the frame goals must be given in (an empty goal '
+    ('frame_id', protocol.BASE_FRAME, 'the frame goals must be given in (an empty goal '
      'frame means this one)', False),
     ('state_timeout', 1.0, 'a joint state received longer ago than this, s (> 0), is stale: '
      'goals are refused until a current one comes', False),
 )
 
 
-class NotReady(ValueError):
+class NotReady(DeltaBalanceError):
     """The cell cannot take a move now (no current state, no sim, busy): try again later."""
 
 
@@ -86,22 +87,22 @@ class PlannerNode(Node):
         self._in_flight = None  # the sim's trajectory_id of the move sent ('' until accepted)
         self._in_flight_deadline = 0.0  # time.monotonic() after which it is given up on
         self._goal_count = 0
-        self._trajectories = self.create_publisher(JointTrajectory, interface.JOINT_TRAJECTORY,
-                                                   interface.RELIABLE)
-        self._status = self.create_publisher(DiagnosticArray, interface.PLANNER_STATUS,
-                                             interface.RELIABLE)
+        self._trajectories = self.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
+                                                   support.RELIABLE)
+        self._status = self.create_publisher(DiagnosticArray, protocol.PLANNER_STATUS,
+                                             support.RELIABLE)
         # The payload first: a payload and a goal ready at the same wake-up run in this order.
-        self.create_subscription(Float64, interface.PAYLOAD_MASS, self._on_payload,
-                                 interface.LATCHED)
-        self.create_subscription(PointStamped, interface.GOAL, self._on_goal,
-                                 interface.RELIABLE)
+        self.create_subscription(Float64, protocol.PAYLOAD_MASS, self._on_payload,
+                                 support.LATCHED)
+        self.create_subscription(PointStamped, protocol.GOAL, self._on_goal,
+                                 support.RELIABLE)
         self._joint_states = self.create_subscription(
-            JointState, interface.JOINT_STATES, lambda _: None, interface.SENSOR_DATA,
-            callback_group=interface.ReadOnDemand())  # read when a goal comes
+            JointState, protocol.JOINT_STATES, lambda _: None, support.SENSOR_DATA,
+            callback_group=support.ReadOnDemand())  # read when a goal comes
         # Read when a goal comes too: every answer of the sim received before it counts.
         self._sim_statuses = self.create_subscription(
-            DiagnosticArray, interface.SIM_STATUS, lambda _: None, interface.RELIABLE,
-            callback_group=interface.ReadOnDemand())
+            DiagnosticArray, protocol.SIM_STATUS, lambda _: None, support.RELIABLE,
+            callback_group=support.ReadOnDemand())
         self.get_logger().info(f'{self.robot.name}: planning {self._parameter("profile")} '
                                f'moves of {self._parameter("move_duration")} s')
 
@@ -121,7 +122,7 @@ class PlannerNode(Node):
         except RobotDescriptionError as error:
             self.get_logger().error(f'payload refused, {self._payload:g} kg kept: {error}')
             self._publish_status(DiagnosticStatus.ERROR, f'refused payload: {error}',
-                                 {'payload': self._payload, 'refused_payload': message.data})
+                                 {Key.PAYLOAD: self._payload, 'refused_payload': message.data})
             return
         self._payload = message.data
 
@@ -129,10 +130,10 @@ class PlannerNode(Node):
         """Free the next goal when the sim answers the move sent: done, or rejected."""
         for status in message.status:
             trajectory_id = next((pair.value for pair in status.values
-                                  if pair.key == 'trajectory_id'), None)
-            if status.message == 'accepted' and self._in_flight == '':
+                                  if pair.key == Key.TRAJECTORY_ID), None)
+            if status.message == Event.ACCEPTED and self._in_flight == '':
                 self._in_flight = trajectory_id
-            elif status.message in ('done', 'rejected') \
+            elif status.message in (Event.DONE, Event.REJECTED) \
                     and self._in_flight in ('', trajectory_id):
                 self._in_flight = None
 
@@ -140,61 +141,61 @@ class PlannerNode(Node):
         self._goal_count += 1
         profile, duration = self._parameter('profile'), self._parameter('move_duration')
         goal = [message.point.x, message.point.y, message.point.z]
-        values = {'goal_id': self._goal_count, 'profile': profile, 'duration': duration,
-                  'payload': self._payload, 'goal': goal}
+        values = {'goal_id': self._goal_count, Key.PROFILE: profile, Key.DURATION: duration,
+                  Key.PAYLOAD: self._payload, 'goal': goal}
         try:
             frame = self._parameter('frame_id')
             if message.header.frame_id not in ('', frame):
-                raise ValueError(f'goal frame {message.header.frame_id!r} is not {frame!r}')
+                raise DeltaBalanceError(f'goal frame {message.header.frame_id!r} is not {frame!r}')
             values['start'] = self._start()
             self._check_ready()
             plan = plan_move(self.robot, values['start'], goal, duration, self._payload,
                              profile, self._parameter('sample_rate'))
-        except ValueError as error:
+        except DeltaBalanceError as error:
             if isinstance(error, LimitError) and error.shortest_duration is not None:
                 values['shortest_duration'] = error.shortest_duration
             text = f'goal {self._goal_count} refused: {error}'
             if isinstance(error, NotReady):  # a flood of these must not flood the log
-                values['transient'] = True
+                values[Key.TRANSIENT] = True
                 self.get_logger().warning(text, throttle_duration_sec=1.0)
             else:
                 self.get_logger().warning(text)
-            self._publish_status(DiagnosticStatus.ERROR, f'refused: {error}', values)
+            self._publish_status(DiagnosticStatus.ERROR, f'{Event.REFUSED}: {error}', values)
             return
         trajectory = trajectory_message(plan)
         values.update(points=len(trajectory.points),
-                      predicted_peak_force=plan.peak_shaking_force,
-                      predicted_peak_moment=plan.peak_shaking_moment,
+                      **{Key.PREDICTED_PEAK_FORCE: plan.peak_shaking_force,
+                         Key.PREDICTED_PEAK_MOMENT: plan.peak_shaking_moment},
                       **self._baseline(values['start'], goal, duration))
         # The status goes first: whoever sees the robot react has already seen the plan.
-        self._publish_status(DiagnosticStatus.OK, 'planned', values)
+        self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
         self._trajectories.publish(trajectory)
         self._in_flight = ''
         self._in_flight_deadline = time.monotonic() + duration + IN_FLIGHT_GRACE
 
     def _start(self):
         """Platform position of the latest joint state, if it is current (NotReady if not)."""
-        for message, info in interface.take_all(self._joint_states):
+        for message, info in support.take_all(self._joint_states):
             self._joint_state, self._joint_state_ns = message, info['received_timestamp']
         timeout = self._parameter('state_timeout')
         if self._joint_state is None:
             raise NotReady(f'no current joint state: none received yet on '
                            f'{self._joint_states.topic_name} (is the sim running?)')
-        age = (time.time_ns() - self._joint_state_ns) / NANOSECONDS
+        age = (time.time_ns() - self._joint_state_ns) / support.NANOSECONDS
         if age > timeout:
             raise NotReady(f'no current joint state: the latest came {age:.1f} s ago, more '
                            f'than state_timeout = {timeout:g} s (is the sim running?)')
         names = list(self._joint_state.name)
         missing = [name for name in self.robot.joint_names if name not in names]
         if missing:
-            raise ValueError(f'the latest joint state has no {missing[0]!r}')
+            raise DeltaBalanceError(f'the latest joint state has no {missing[0]!r}')
         positions = np.array([self._joint_state.position[names.index(name)]
                               for name in self.robot.joint_names])
         return forward_kinematics(self.robot, positions)
 
     def _check_ready(self):
         """Refuse a goal whose trajectory would be lost, or would meet a move in flight."""
-        for message, _ in interface.take_all(self._sim_statuses):
+        for message, _ in support.take_all(self._sim_statuses):
             self._follow_sim(message)
         if self._trajectories.get_subscription_count() == 0:
             raise NotReady(f'no subscriber of {self._trajectories.topic_name} (is the sim '
@@ -210,15 +211,15 @@ class PlannerNode(Node):
         try:
             plan = plan_move(self.robot, start, goal, duration, self._payload, profile,
                              self._parameter('sample_rate'))
-        except ValueError as error:
+        except DeltaBalanceError as error:
             return dict(values, baseline_predicted_peak_force=math.nan,
                         baseline_predicted_peak_moment=math.nan, baseline_reason=str(error))
         return dict(values, baseline_predicted_peak_force=plan.peak_shaking_force,
                     baseline_predicted_peak_moment=plan.peak_shaking_moment)
 
     def _publish_status(self, level, message, values):
-        self._status.publish(interface.status_array(
-            self.get_clock().now().to_msg(), STATUS_NAME, level, message, values))
+        self._status.publish(support.status_array(
+            self.get_clock().now().to_msg(), Source.PLANNER, level, message, values))
 
 
 def parameter_error(name, value):
@@ -248,19 +249,19 @@ def trajectory_message(plan):
     commanded at once, a jump if the robot is not exactly there.  Times strictly increase;
     the last point is at rest (zero velocity, which the controller checks).
     """
-    nanoseconds = np.round(plan.t[1:] * NANOSECONDS).astype(np.int64)
+    nanoseconds = np.round(plan.t[1:] * support.NANOSECONDS).astype(np.int64)
     return JointTrajectory(joint_names=list(plan.joint_names), points=[
         JointTrajectoryPoint(positions=positions, velocities=velocities,
                              accelerations=accelerations,
-                             time_from_start=Duration(sec=int(ns // NANOSECONDS),
-                                                      nanosec=int(ns % NANOSECONDS)))
+                             time_from_start=Duration(sec=int(ns // support.NANOSECONDS),
+                                                      nanosec=int(ns % support.NANOSECONDS)))
         for positions, velocities, accelerations, ns in zip(
             plan.joint_positions[1:].tolist(), plan.joint_velocities[1:].tolist(),
             plan.joint_accelerations[1:].tolist(), nanoseconds)])
 
 
 def main(argv=None):
-    interface.run_node(PlannerNode, __doc__.strip().splitlines()[0], argv)
+    support.run_node(PlannerNode, __doc__.strip().splitlines()[0], argv)
 
 
 if __name__ == '__main__':

@@ -29,13 +29,13 @@ from dataclasses import dataclass
 import threading
 import time
 
-from builtin_interfaces.msg import Time
-from delta_balance.kinematics import inverse_kinematics
-from delta_balance.nodes import interface
-from delta_balance.robot import check_payload, load_robot, RobotDescriptionError
+from delta_balance import protocol
+from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
+from delta_balance.model.kinematics import inverse_kinematics
+from delta_balance.nodes import support
+from delta_balance.planning.trajectory import make_trajectory, SampledTrajectory, TrajectoryError
+from delta_balance.protocol import Event, Key, Source, stamp_seconds
 from delta_balance.sim import DeltaSim
-from delta_balance.trajectory import (JointTrajectory as SampledTrajectory, make_trajectory,
-                                      TrajectoryError)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
@@ -47,10 +47,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
-STATUS_NAME = 'delta_balance/sim'
 # rclpy's and rclcpp's /clock subscriptions are best effort, depth 1.
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-NANOSECONDS = 1_000_000_000
 
 
 class PhysicsError(RuntimeError):
@@ -101,20 +99,20 @@ class SimNode(Node):
         self.real_time = self.get_parameter('real_time').value
         self._sim = DeltaSim(self.robot, rate=self.rate, gui=self.get_parameter('gui').value)
 
-        self._joint_states = self.create_publisher(JointState, interface.JOINT_STATES,
-                                                   interface.SENSOR_DATA)
-        self._wrench = self.create_publisher(WrenchStamped, interface.BASE_WRENCH,
-                                             interface.SENSOR_DATA)
-        self._status = self.create_publisher(DiagnosticArray, interface.SIM_STATUS,
-                                             interface.RELIABLE)
+        self._joint_states = self.create_publisher(JointState, protocol.JOINT_STATES,
+                                                   support.SENSOR_DATA)
+        self._wrench = self.create_publisher(WrenchStamped, protocol.BASE_WRENCH,
+                                             support.SENSOR_DATA)
+        self._status = self.create_publisher(DiagnosticArray, protocol.SIM_STATUS,
+                                             support.RELIABLE)
         self._clock_publisher = None if self.real_time else self.create_publisher(
-            Clock, interface.CLOCK, CLOCK_QOS)
+            Clock, protocol.CLOCK, CLOCK_QOS)
         # The payload first: an executor takes ready subscriptions in creation order, so a
         # payload that came with a trajectory is applied before the trajectory is checked.
-        self.create_subscription(Float64, interface.PAYLOAD_MASS, self._on_payload,
-                                 interface.LATCHED)
-        self.create_subscription(JointTrajectory, interface.JOINT_TRAJECTORY,
-                                 self._on_trajectory, interface.RELIABLE)
+        self.create_subscription(Float64, protocol.PAYLOAD_MASS, self._on_payload,
+                                 support.LATCHED)
+        self.create_subscription(JointTrajectory, protocol.JOINT_TRAJECTORY,
+                                 self._on_trajectory, support.RELIABLE)
 
         self._lock = threading.Lock()
         self._execution = None
@@ -144,7 +142,7 @@ class SimNode(Node):
 
     def now_ns(self):
         """Return the simulated time of the latest state, ns."""
-        return self._base_ns + round(self._steps * NANOSECONDS / self.rate)
+        return self._base_ns + round(self._steps * support.NANOSECONDS / self.rate)
 
     def _check_parameters(self, parameters):
         for parameter in parameters:
@@ -159,7 +157,7 @@ class SimNode(Node):
         try:
             check_payload(self.robot, message.data)
         except RobotDescriptionError as error:
-            self.get_logger().error(f'{interface.PAYLOAD_MASS} ignored: {error}')
+            self.get_logger().error(f'{protocol.PAYLOAD_MASS} ignored: {error}')
             return
         with self._lock:
             self._payload, self._payload_changed = message.data, True
@@ -173,7 +171,7 @@ class SimNode(Node):
             positions = self._positions
             payload = self._payload
         if busy:
-            self._publish_status(DiagnosticStatus.ERROR, 'rejected',
+            self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
                                  trajectory_id=trajectory_id, reason='busy')
             return
         try:
@@ -182,16 +180,16 @@ class SimNode(Node):
                 current_positions=positions,
                 start_tolerance=self.get_parameter('start_tolerance').value)
         except TrajectoryError as error:
-            self._publish_status(DiagnosticStatus.ERROR, 'rejected',
+            self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
                                  trajectory_id=trajectory_id, reason=str(error))
             return
         stamp = message.header.stamp
-        start_ns = stamp.sec * NANOSECONDS + stamp.nanosec
+        start_ns = stamp.sec * support.NANOSECONDS + stamp.nanosec
         execution = Execution(trajectory_id, trajectory,
                               start_ns if start_ns > self.now_ns() else None, payload)
         with self._lock:
             self._execution = execution
-        self._publish_status(DiagnosticStatus.OK, 'accepted', **self._move_values(execution))
+        self._publish_status(DiagnosticStatus.OK, Event.ACCEPTED, **self._move_values(execution))
 
     def _run(self):
         """
@@ -234,7 +232,7 @@ class SimNode(Node):
         if execution is not None and execution.start_ns is None:
             execution.start_ns = step_start_ns
         if execution is not None and step_start_ns >= execution.start_ns:
-            elapsed = (step_start_ns - execution.start_ns) / NANOSECONDS
+            elapsed = (step_start_ns - execution.start_ns) / support.NANOSECONDS
             (desired, following), _ = execution.trajectory.sample(
                 [elapsed, elapsed + 1.0 / self.rate])
             command = (desired, (following - desired) * self.rate)
@@ -251,7 +249,8 @@ class SimNode(Node):
         execution.late_steps += late
         if not execution.started:
             execution.started = True
-            self._publish_status(DiagnosticStatus.OK, 'executing', **self._move_values(execution))
+            self._publish_status(DiagnosticStatus.OK, Event.EXECUTING,
+                                 **self._move_values(execution))
         error = float(np.abs(desired - self._positions).max())
         execution.max_tracking_error = max(execution.max_tracking_error, error)
         if elapsed >= execution.trajectory.duration:
@@ -259,7 +258,7 @@ class SimNode(Node):
             with self._lock:
                 self._execution = None
             self._publish_status(
-                DiagnosticStatus.OK, 'done', **self._move_values(execution),
+                DiagnosticStatus.OK, Event.DONE, **self._move_values(execution),
                 max_tracking_error=execution.max_tracking_error,
                 saturated=execution.saturated, late_steps=execution.late_steps)
             self.get_logger().info(
@@ -268,20 +267,20 @@ class SimNode(Node):
                 f'{execution.late_steps} steps caught up late')
 
     def _move_values(self, execution):
-        return {'trajectory_id': execution.trajectory_id,
-                'duration': execution.trajectory.duration, 'payload': execution.payload}
+        return {Key.TRAJECTORY_ID: execution.trajectory_id,
+                Key.DURATION: execution.trajectory.duration, Key.PAYLOAD: execution.payload}
 
     def _publish_state(self, state, step_start_ns):
         """Joints at the end of the step; the wrench at its start (see :mod:`sim.run`)."""
-        stamp = stamp_of(self.now_ns())
+        stamp = support.time_message(self.now_ns())
         joints = JointState(name=list(self.robot.joint_names),
                             position=state.joint_positions.tolist(),
                             velocity=state.joint_velocities.tolist(),
                             effort=state.joint_torques.tolist())
         joints.header.stamp = stamp
         wrench = WrenchStamped()
-        wrench.header.stamp = stamp_of(step_start_ns)
-        wrench.header.frame_id = interface.BASE_FRAME
+        wrench.header.stamp = support.time_message(step_start_ns)
+        wrench.header.frame_id = protocol.BASE_FRAME
         force, moment = wrench.wrench.force, wrench.wrench.torque
         force.x, force.y, force.z = state.base_force.tolist()
         moment.x, moment.y, moment.z = state.base_moment.tolist()
@@ -291,8 +290,8 @@ class SimNode(Node):
             self._clock_publisher.publish(Clock(clock=stamp))
 
     def _publish_status(self, level, message, **values):
-        self._status.publish(interface.status_array(stamp_of(self.now_ns()), STATUS_NAME,
-                                                    level, message, values))
+        self._status.publish(support.status_array(support.time_message(self.now_ns()),
+                                                  Source.SIM, level, message, values))
 
 
 def trajectory_arrays(message):
@@ -303,8 +302,7 @@ def trajectory_arrays(message):
     joint_trajectory_controller; a point with a wrong number of values is refused here.
     """
     joints = len(message.joint_names)
-    times = [point.time_from_start.sec + point.time_from_start.nanosec / NANOSECONDS
-             for point in message.points]
+    times = [stamp_seconds(point.time_from_start) for point in message.points]
     columns = []
     for field in ('positions', 'velocities', 'accelerations'):
         rows = [getattr(point, field) for point in message.points]
@@ -319,10 +317,5 @@ def trajectory_arrays(message):
     return (times, *columns)
 
 
-def stamp_of(nanoseconds):
-    """builtin_interfaces/Time of a time in ns."""
-    return Time(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
-
-
 def main(argv=None):
-    interface.run_node(SimNode, __doc__.strip().splitlines()[0], argv)
+    support.run_node(SimNode, __doc__.strip().splitlines()[0], argv)

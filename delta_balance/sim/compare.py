@@ -9,12 +9,12 @@ motion that was actually executed (the planned joint motion with the carried mas
 
 from dataclasses import dataclass
 
-from delta_balance.dynamics import (LinkMotion, peak_magnitude, point_mass_dynamics,
-                                    PointMassDynamics)
-from delta_balance.kinematics import leg_geometry
-from delta_balance.mass_model import PointMasses
-from delta_balance.paper import BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS, reduction
-from delta_balance.planner import Plan, plan_move
+from delta_balance.model.dynamics import (force_lower_bound, LinkMotion, peak_magnitude,
+                                          point_mass_dynamics, PointMassDynamics)
+from delta_balance.model.kinematics import leg_geometry
+from delta_balance.model.mass_model import PointMasses
+from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS, reduction
+from delta_balance.planning.planner import Plan, plan_move
 from delta_balance.sim.run import SimResult, simulate
 import numpy as np
 
@@ -41,9 +41,7 @@ class SimCase:
     @property
     def force_lower_bound(self):
         """4 M |dS| / T^2 of the carried masses: no rest-to-rest law shakes less."""
-        com = self.model.com_positions
-        return 4.0 * self.moving_mass * float(np.linalg.norm(com[-1] - com[0])) / \
-            self.plan.duration ** 2
+        return force_lower_bound(self.moving_mass, self.model.com_positions, self.plan.duration)
 
     def figures(self):
         """Return the case's scalar figures, JSON-ready (forces N, moments N m, angles rad, m)."""

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import os
 import tempfile
 
-from delta_balance.kinematics import elbow_positions, forward_kinematics
+from delta_balance.model.kinematics import elbow_positions, forward_kinematics
 from delta_balance.sim.bullet import pybullet, quiet
 import numpy as np
 from scipy.spatial.transform import Rotation

@@ -13,11 +13,11 @@ wrench must be, independently of the force plate.
 from dataclasses import dataclass
 import math
 
-from delta_balance.dynamics import ShakingPeaks
-from delta_balance.robot import GRAVITY
+from delta_balance.model.description import GRAVITY
+from delta_balance.model.dynamics import ShakingPeaks
+from delta_balance.planning.trajectory import make_trajectory
 from delta_balance.sim.model import loop_gaps
 from delta_balance.sim.simulator import DeltaSim
-from delta_balance.trajectory import make_trajectory
 import numpy as np
 from scipy.spatial.transform import Rotation
 

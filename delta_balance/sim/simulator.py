@@ -14,14 +14,19 @@ the platform turned by 3 mrad during the paper's move; with Dantzig both vanish.
 from dataclasses import dataclass
 import time as wall_clock
 
-from delta_balance.kinematics import inverse_kinematics
-from delta_balance.robot import check_payload, GRAVITY
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.model.description import check_payload, GRAVITY
+from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.sim.bullet import pybullet, quiet
 from delta_balance.sim.model import assemble, build_delta, loop_gaps, platform_inertia
 import numpy as np
 
 SOLVER_ITERATIONS = 50  # for PyBullet's fallback when the Dantzig solver fails
 SATURATION_MARGIN = 1e-6  # a torque within this share of torque_max counts as saturated
+
+
+class SimError(DeltaBalanceError):
+    """A simulator option or command that cannot be simulated."""
 
 
 @dataclass(frozen=True)
@@ -67,7 +72,7 @@ class DeltaSim:
     def __init__(self, robot, payload=0.0, rate=1000.0, gui=False, real_time=False):
         check_payload(robot, payload)
         if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0.0):
-            raise ValueError(f'rate {rate!r} Hz must be a finite number > 0')
+            raise SimError(f'rate {rate!r} Hz must be a finite number > 0')
         self.robot, self.rate, self.real_time = robot, float(rate), bool(real_time)
         self.time_step = 1.0 / self.rate
         with quiet():
@@ -208,5 +213,5 @@ class DeltaSim:
 def _vector(name, values):
     vector = np.asarray(values, dtype=float).reshape(-1)
     if vector.shape != (3,) or not np.all(np.isfinite(vector)):
-        raise ValueError(f'{name} {np.asarray(values).tolist()!r} must be 3 finite numbers')
+        raise SimError(f'{name} {np.asarray(values).tolist()!r} must be 3 finite numbers')
     return vector

@@ -11,10 +11,12 @@ import math
 from pathlib import Path
 import sys
 
-from delta_balance.kinematics import inverse_kinematics, UnreachableError
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
 import numpy as np
 import yaml
 
+PACKAGE = 'delta_balance'
 DEFAULT_ROBOT_FILE = 'paper_delta.yaml'
 
 GRAVITY = np.array([0.0, 0.0, -9.80665])
@@ -50,7 +52,7 @@ _SCHEMA = {
 }
 
 
-class RobotDescriptionError(ValueError):
+class RobotDescriptionError(DeltaBalanceError):
     """A robot description that cannot describe a working Delta robot."""
 
 
@@ -111,18 +113,37 @@ def check_payload(robot, payload):
             f'(masses.payload_max of {robot.name})')
 
 
-def default_robot_path():
-    """Where the built-in description lives: the source tree or an installed share/ folder."""
-    package_dir = Path(__file__).resolve().parent
-    candidates = [package_dir.parent / 'config']
-    candidates += [parent / 'share' / 'delta_balance' / 'config'
-                   for parent in package_dir.parents]
-    candidates.append(Path(sys.prefix) / 'share' / 'delta_balance' / 'config')
+def config_directory():
+    """
+    Find the package's config/ folder: the source tree's, else the installed share/ one.
+
+    An installed package (colcon, ``ros2 run``) is found through the ament index; a pip
+    install into a prefix without one through ``<prefix>/share``.
+    """
+    candidates = [Path(__file__).resolve().parents[2] / 'config', _ament_share_config(),
+                  Path(sys.prefix) / 'share' / PACKAGE / 'config']
     for folder in candidates:
-        if (folder / DEFAULT_ROBOT_FILE).is_file():
-            return folder / DEFAULT_ROBOT_FILE
+        if folder is not None and (folder / DEFAULT_ROBOT_FILE).is_file():
+            return folder
     raise FileNotFoundError(f'the built-in {DEFAULT_ROBOT_FILE} was not found in '
-                            + ', '.join(str(folder) for folder in candidates))
+                            + ', '.join(str(folder) for folder in candidates if folder))
+
+
+def _ament_share_config():
+    """share/delta_balance/config of the ament index (AMENT_PREFIX_PATH), if it has one."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+    except ImportError:  # the library works without ROS
+        return None
+    try:
+        return Path(get_package_share_directory(PACKAGE)) / 'config'
+    except (LookupError, OSError):  # not in the index, or no index at all
+        return None
+
+
+def default_robot_path():
+    """Where the built-in description lives (see :func:`config_directory`)."""
+    return config_directory() / DEFAULT_ROBOT_FILE
 
 
 def load_robot(path=None):

@@ -7,7 +7,7 @@ platform centre P carries mp = m_platform + payload.  The masses left at A_i nev
 
 from dataclasses import dataclass
 
-from delta_balance.kinematics import elbow_positions, inverse_kinematics, sum_legs
+from delta_balance.model.kinematics import elbow_positions, inverse_kinematics, sum_legs
 import numpy as np
 
 
@@ -53,10 +53,14 @@ def centre_of_mass(robot, position, masses, elbows=None):
     position = np.asarray(position, dtype=float)
     if elbows is None:
         elbows = elbow_positions(robot, inverse_kinematics(robot, position))
-    elbows = sum_legs(elbows)
+    return (masses.elbow * sum_legs(elbows)
+            + platform_first_moment(robot, masses, position)) / masses.total
+
+
+def platform_first_moment(robot, masses, position):
+    """(3 m2C + mp) P + m2C sum_i r u_i: the first moment of the masses that move with P."""
     joints_offset = robot.platform_radius * robot.leg_directions.sum(axis=0)
-    return (masses.elbow * elbows + masses.platform_joint * joints_offset
-            + masses.at_platform * position) / masses.total
+    return masses.at_platform * position + masses.platform_joint * joints_offset
 
 
 def com_jacobian(legs, joint_jacobian, masses):

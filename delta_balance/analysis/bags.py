@@ -4,7 +4,7 @@ Rosbag2 bags of the node suite, written and read with ``rosbags`` (no rclpy).
 The monitor records the CDR bytes exactly as DDS delivered them, stamped with their receive
 time, so that ``ros2 bag play`` and any rosbag2 reader see the messages that were on the
 wire.  The same decoders turn those bytes into numbers live (the monitor) and offline
-(``delta-balance analyze``): both feed :mod:`delta_balance.metrics` identical samples.
+(``delta-balance analyze``): both feed :mod:`delta_balance.analysis.shaking` identical samples.
 """
 
 from contextlib import suppress
@@ -13,7 +13,9 @@ from datetime import datetime
 from pathlib import Path
 import sqlite3
 
-from delta_balance.metrics import JointSeries, Status, WrenchSeries
+from delta_balance.analysis.records import JointSeries, Status, WrenchSeries
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.protocol import stamp_seconds
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.errors import ReaderError, WriterError
 from rosbags.typesys import get_typestore, Stores
@@ -28,7 +30,7 @@ JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 
 
-class BagError(ValueError):
+class BagError(DeltaBalanceError):
     """A bag that cannot be written or read; the message says which and why."""
 
 
@@ -177,7 +179,7 @@ def wrench_row(data):
     """Decode a serialised WrenchStamped into (stamp s, Fx, Fy, Fz, Mx, My, Mz)."""
     message = TYPESTORE.deserialize_cdr(bytes(data), WRENCH_TYPE)
     force, torque = message.wrench.force, message.wrench.torque
-    return (_seconds(message.header.stamp), force.x, force.y, force.z,
+    return (stamp_seconds(message.header.stamp), force.x, force.y, force.z,
             torque.x, torque.y, torque.z)
 
 
@@ -189,21 +191,17 @@ def joint_row(data, joint_names):
     except ValueError:
         raise BagError(f'joint state names {message.name} lack some of '
                        f'{list(joint_names)}') from None
-    return (_seconds(message.header.stamp), *(float(message.position[k]) for k in order))
+    return (stamp_seconds(message.header.stamp), *(float(message.position[k]) for k in order))
 
 
 def decode_statuses(data, receive_time):
     """Decode a serialised DiagnosticArray into :class:`metrics.Status` records."""
     message = TYPESTORE.deserialize_cdr(bytes(data), DIAGNOSTICS_TYPE)
-    stamp = _seconds(message.header.stamp)
+    stamp = stamp_seconds(message.header.stamp)
     return [Status(receive_time=receive_time, stamp=stamp, name=status.name,
                    level=int(status.level), message=status.message,
                    values={pair.key: pair.value for pair in status.values})
             for status in message.status]
-
-
-def _seconds(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def _reason(error):

@@ -9,6 +9,7 @@ polynomial: linear with positions only, cubic with velocities, quintic with acce
 
 from dataclasses import dataclass
 
+from delta_balance.errors import DeltaBalanceError
 import numpy as np
 
 
@@ -16,12 +17,12 @@ _SINGULAR = {'positions': 'position', 'velocities': 'velocity',
              'accelerations': 'acceleration', 'current_positions': 'current position'}
 
 
-class TrajectoryError(ValueError):
+class TrajectoryError(DeltaBalanceError):
     """A trajectory that cannot be executed; the message names the point, joint and value."""
 
 
 @dataclass(frozen=True)
-class JointTrajectory:
+class SampledTrajectory:
     """
     A checked trajectory in the robot's joint order, ready to sample at any time.
 
@@ -190,9 +191,9 @@ def _interpolate(times, given, current_positions):
         columns = [np.vstack([start if index == 0 else np.zeros_like(start), values])
                    for index, values in enumerate(columns)]
     lengths = np.diff(times)
-    return JointTrajectory(knots=times[:-1], lengths=lengths,
-                           coefficients=_hermite(columns, lengths),
-                           final_positions=columns[0][-1])
+    return SampledTrajectory(knots=times[:-1], lengths=lengths,
+                             coefficients=_hermite(columns, lengths),
+                             final_positions=columns[0][-1])
 
 
 def _hermite(columns, lengths):

@@ -10,14 +10,15 @@ method, or 'platform', the usual way a Delta is commanded) and the time law of
 from dataclasses import dataclass, fields
 import math
 
-from delta_balance.dynamics import (LinkMotion, peak_magnitude, point_mass_dynamics,
-                                    PointMassDynamics)
-from delta_balance.kinematics import (inverse_kinematics, joint_jacobian, joint_rates,
-                                      leg_geometry, UnreachableError)
-from delta_balance.mass_model import (centre_of_mass, com_acceleration_bias, com_jacobian,
-                                      PointMasses)
-from delta_balance.robot import check_payload
-from delta_balance.time_laws import TIME_LAWS
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.model.description import check_payload
+from delta_balance.model.dynamics import (force_lower_bound, LinkMotion, peak_magnitude,
+                                          point_mass_dynamics, PointMassDynamics)
+from delta_balance.model.kinematics import (inverse_kinematics, joint_jacobian, joint_rates,
+                                            leg_geometry, UnreachableError)
+from delta_balance.model.mass_model import (centre_of_mass, com_acceleration_bias, com_jacobian,
+                                            PointMasses)
+from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
 
 PATHS = ('com', 'platform')
@@ -27,7 +28,7 @@ NEWTON_MAX_ITERATIONS = 25
 MAX_SAMPLES = 1_000_000
 
 
-class PlanningError(ValueError):
+class PlanningError(DeltaBalanceError):
     """A move that cannot be planned, or whose plan breaks a limit of the robot."""
 
 
@@ -67,8 +68,7 @@ class Plan(LinkMotion, PointMassDynamics):
     @property
     def force_lower_bound(self):
         """4 M |S_end - S_start| / T^2: no rest-to-rest law of this move shakes less."""
-        displacement = np.linalg.norm(self.com_positions[-1] - self.com_positions[0])
-        return 4.0 * self.moving_mass * displacement / self.duration ** 2
+        return force_lower_bound(self.moving_mass, self.com_positions, self.duration)
 
     @property
     def max_platform_path_deviation(self):
@@ -225,7 +225,7 @@ def _straight_com(robot, masses, start, goal, duration, sigma, sigma_rate, sigma
 
     It starts from the platform's straight line under the same law (S is nearly affine in
     P); velocities and accelerations follow from the chain rule, P' = G^-1 S' and
-    P'' = G^-1 (S'' - bias) with G = dS/dP.
+    P'' = G^-1 (S'' - bias) with G = dS/dP (``com_per_platform``).
     """
     position = start + sigma[:, None] * (goal - start)
     target = None
@@ -237,21 +237,21 @@ def _straight_com(robot, masses, start, goal, duration, sigma, sigma_rate, sigma
             displacement = com[-1] - com[0]
             target = com[0] + sigma[:, None] * displacement
         error = com - target
-        gain = com_jacobian(legs, joint_jacobian(legs), masses)
+        com_per_platform = com_jacobian(legs, joint_jacobian(legs), masses)
         if np.abs(error).max() <= NEWTON_TOLERANCE:
             break
-        position = position - np.linalg.solve(gain, error[..., None])[..., 0]
+        position = position - np.linalg.solve(com_per_platform, error[..., None])[..., 0]
     else:
         raise PlanningError(f'the CoM path from {start.tolist()} to {goal.tolist()} could not '
                             f'be followed: |S(P) - S(t)| = {np.abs(error).max():.3g} m after '
                             f'{NEWTON_MAX_ITERATIONS} Newton steps (near a singularity?)')
     com_velocity = (sigma_rate / duration)[:, None] * displacement
     com_accel = (sigma_accel / duration ** 2)[:, None] * displacement
-    inverse_gain = np.linalg.inv(gain)
-    velocity = (inverse_gain @ com_velocity[..., None])[..., 0]
+    platform_per_com = np.linalg.inv(com_per_platform)
+    velocity = (platform_per_com @ com_velocity[..., None])[..., 0]
     alpha_rate, alpha_bias = joint_rates(legs, velocity, np.zeros_like(velocity))
     bias = com_acceleration_bias(legs, alpha_rate, alpha_bias, masses)
-    accel = (inverse_gain @ (com_accel - bias)[..., None])[..., 0]
+    accel = (platform_per_com @ (com_accel - bias)[..., None])[..., 0]
     _, alpha_accel = joint_rates(legs, velocity, accel)
     return LinkMotion(position, velocity, accel, alpha, alpha_rate, alpha_accel), legs
 

@@ -7,12 +7,12 @@ Geng, Arakelian & Chablat (2020) move the platform of their example robot from
 
 from dataclasses import dataclass
 
-from delta_balance.planner import plan_move
+from delta_balance.planning.planner import plan_move
 import numpy as np
 
 
 @dataclass(frozen=True)
-class Move:
+class PlatformMove:
     """A rest-to-rest platform move: positions in m, duration in s."""
 
     start: tuple
@@ -20,7 +20,7 @@ class Move:
     duration: float
 
 
-PAPER_MOVE = Move(start=(0.0, 0.0, -1.0), goal=(0.3, 0.2, -0.9), duration=0.1264)
+PAPER_MOVE = PlatformMove(start=(0.0, 0.0, -1.0), goal=(0.3, 0.2, -0.9), duration=0.1264)
 PAPER_PAYLOADS = (0.0, 4.0)
 BALANCED, BASELINE = 'com_bangbang', 'platform_quintic'
 

@@ -9,8 +9,9 @@ links is not in the point-mass model (method.md, "Mass model"); the simulator ha
 
 from dataclasses import dataclass
 
-from delta_balance.kinematics import dot, joint_jacobian, sum_legs
-from delta_balance.robot import GRAVITY
+from delta_balance.model.description import GRAVITY
+from delta_balance.model.kinematics import dot, joint_jacobian, sum_legs
+from delta_balance.model.mass_model import centre_of_mass, platform_first_moment
 import numpy as np
 
 
@@ -66,10 +67,8 @@ def point_mass_dynamics(robot, masses, motion, legs):
     elbow_accel = (legs.elbow_rate * alpha_accel[..., None]
                    + legs.elbow_curvature * (alpha_rate ** 2)[..., None])
     total = masses.total
-    joints_offset = masses.platform_joint * robot.platform_radius * \
-        robot.leg_directions.sum(axis=0)
-    platform_moment_arm = masses.at_platform * position + joints_offset
-    com = (masses.elbow * sum_legs(legs.elbows) + platform_moment_arm) / total
+    platform_moment_arm = platform_first_moment(robot, masses, position)
+    com = centre_of_mass(robot, position, masses, legs.elbows)
     com_velocity = (masses.elbow * sum_legs(elbow_velocity)
                     + masses.at_platform * velocity) / total
     com_accel = (masses.elbow * sum_legs(elbow_accel) + masses.at_platform * accel) / total
@@ -91,6 +90,12 @@ def static_wrench(robot, masses, com):
     fixed = masses.base_joint * robot.base_radius * robot.leg_directions.sum(axis=0)
     moment = _cross(masses.total * np.asarray(com, dtype=float) + fixed, GRAVITY)
     return np.broadcast_to(masses.weight * GRAVITY, moment.shape), moment
+
+
+def force_lower_bound(moving_mass, com_positions, duration):
+    """4 M |S_end - S_start| / T^2: no rest-to-rest law of the move shakes less (N)."""
+    displacement = np.linalg.norm(com_positions[-1] - com_positions[0])
+    return 4.0 * moving_mass * float(displacement) / duration ** 2
 
 
 def peak_magnitude(vectors):

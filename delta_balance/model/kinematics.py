@@ -9,10 +9,11 @@ Arrays of points have shape (..., 3); per-leg arrays have shape (..., 3 legs, 3)
 
 from dataclasses import dataclass
 
+from delta_balance.errors import DeltaBalanceError
 import numpy as np
 
 
-class UnreachableError(ValueError):
+class UnreachableError(DeltaBalanceError):
     """A platform position or a set of joint angles that the legs cannot assemble."""
 
 

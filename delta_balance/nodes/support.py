@@ -1,32 +1,19 @@
 """
-The topic contract of the node suite and what every node's ``main`` shares.
+What every node of the suite shares: QoS profiles, status messages, on-demand reads, main().
 
-Cell controllers and the tests rely on these names and types: add topics, rename none.
-All names are relative, so they land in the namespace the node runs in (default /delta).
+The topic names and the status vocabulary are :mod:`delta_balance.protocol`'s.
 """
 
 import argparse
 import sys
 
+from builtin_interfaces.msg import Time
+from delta_balance.protocol import FALSE, NAMESPACE, TRUE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.callback_groups import CallbackGroup
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile,
                        ReliabilityPolicy)
-
-NAMESPACE = '/delta'
-BASE_FRAME = 'delta_base'
-
-GOAL = 'goal'                          # geometry_msgs/PointStamped, in -> planner
-PAYLOAD_MASS = 'payload_mass'          # std_msgs/Float64, in -> planner (latched)
-JOINT_TRAJECTORY = 'joint_trajectory'  # trajectory_msgs/JointTrajectory, planner -> sim
-PLANNER_STATUS = 'planner/status'      # diagnostic_msgs/DiagnosticArray
-JOINT_STATES = 'joint_states'          # sensor_msgs/JointState, sim -> all
-BASE_WRENCH = 'base_wrench'            # geometry_msgs/WrenchStamped, sim -> monitor
-SIM_STATUS = 'sim/status'              # diagnostic_msgs/DiagnosticArray
-MONITOR_METRICS = 'monitor/metrics'    # diagnostic_msgs/DiagnosticArray
-MONITOR_STATUS = 'monitor/status'      # diagnostic_msgs/DiagnosticArray, latched: recording?
-CLOCK = '/clock'                       # rosgraph_msgs/Clock, when the sim is not real time
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
@@ -34,6 +21,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      history=HistoryPolicy.KEEP_LAST)
 SENSOR_DATA = qos_profile_sensor_data
+NANOSECONDS = 1_000_000_000
 
 
 class ReadOnDemand(CallbackGroup):
@@ -69,7 +57,7 @@ def status_text(value):
     true/false, anything else as ``str`` gives it.
     """
     if isinstance(value, (bool, np.bool_)):
-        return 'true' if value else 'false'
+        return TRUE if value else FALSE
     if isinstance(value, (float, np.floating)):
         return repr(float(value))
     if isinstance(value, (list, tuple, np.ndarray)):
@@ -89,6 +77,11 @@ def status_array(stamp, name, level, message, values):
     array = DiagnosticArray(status=[status])
     array.header.stamp = stamp
     return array
+
+
+def time_message(nanoseconds):
+    """builtin_interfaces/Time of a time in ns."""
+    return Time(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
 
 
 def run_node(node_class, description, argv=None):

@@ -1,0 +1,1 @@
+"""Measured moves: records of what was received, segmentation, shaking metrics, bags."""

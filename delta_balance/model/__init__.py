@@ -1,0 +1,1 @@
+"""The robot as the library models it: description, kinematics, point masses, dynamics."""

@@ -1,0 +1,82 @@
+"""
+The topic contract of the node suite: topic names, status names, messages and keys (no ROS).
+
+Cell controllers, the nodes, the metrics and the tests rely on these: add, rename none.
+Topic names are relative, so they land in the namespace a node runs in (default /delta).
+Statuses are diagnostic_msgs/DiagnosticArray of one DiagnosticStatus whose ``name`` is a
+:class:`Source`, ``message`` an :class:`Event` and ``values`` key/value strings.
+"""
+
+NAMESPACE = '/delta'
+BASE_FRAME = 'delta_base'
+
+GOAL = 'goal'                            # geometry_msgs/PointStamped, in -> planner
+PAYLOAD_MASS = 'payload_mass'            # std_msgs/Float64, in -> planner and sim (latched)
+JOINT_TRAJECTORY = 'joint_trajectory'    # trajectory_msgs/JointTrajectory, planner -> sim
+PLANNER_STATUS = 'planner/status'        # diagnostic_msgs/DiagnosticArray
+JOINT_STATES = 'joint_states'            # sensor_msgs/JointState, sim -> all
+BASE_WRENCH = 'base_wrench'              # geometry_msgs/WrenchStamped, sim -> monitor
+SIM_STATUS = 'sim/status'                # diagnostic_msgs/DiagnosticArray
+MONITOR_METRICS = 'monitor/metrics'      # diagnostic_msgs/DiagnosticArray, one per move
+MONITOR_STATUS = 'monitor/status'        # diagnostic_msgs/DiagnosticArray, latched: recording?
+CLOCK = '/clock'                         # rosgraph_msgs/Clock, when the sim is not real time
+
+
+class Level:
+    """diagnostic_msgs/DiagnosticStatus levels, as the statuses carry them."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+
+
+class Source:
+    """The ``name`` of each node's statuses."""
+
+    PLANNER = 'delta_balance/planner'
+    SIM = 'delta_balance/sim'
+    MONITOR = 'delta_balance/monitor'
+
+
+class Event:
+    """The ``message`` of a status: what happened."""
+
+    PLANNED = 'planned'          # planner, OK: a goal became a trajectory
+    REFUSED = 'refused'          # planner, ERROR: 'refused: <reason>' (prefix)
+    ACCEPTED = 'accepted'        # sim, OK: a trajectory will be executed
+    REJECTED = 'rejected'        # sim, ERROR: a trajectory will not (``reason``)
+    EXECUTING = 'executing'      # sim, OK: its first step ran
+    DONE = 'done'                # sim, OK: its last point was reached
+    MOVE = 'move'                # monitor metrics: the figures of one executed move
+    RECORDING = 'recording'      # monitor status, OK
+    NOT_RECORDING = 'not recording'  # monitor status, ERROR (``error``)
+
+
+class Key:
+    """Status keys that more than one party reads."""
+
+    TRAJECTORY_ID = 'trajectory_id'
+    TRANSIENT = 'transient'      # a refusal that the same request may pass later
+    PROFILE = 'profile'
+    PAYLOAD = 'payload'
+    DURATION = 'duration'
+    REASON = 'reason'
+    PREDICTED_PEAK_FORCE = 'predicted_peak_force'
+    PREDICTED_PEAK_MOMENT = 'predicted_peak_moment'
+    PEAK_FORCE = 'peak_force'
+    PEAK_MOMENT = 'peak_moment'
+    RMS_FORCE = 'rms_force'
+    RMS_MOMENT = 'rms_moment'
+    SAMPLES = 'samples'
+    INTERRUPTED = 'interrupted'
+    MAX_TRACKING_ERROR = 'max_tracking_error'
+    SATURATED = 'saturated'
+    LATE_STEPS = 'late_steps'
+
+
+TRUE, FALSE = 'true', 'false'  # how a boolean value is written
+
+
+def stamp_seconds(stamp):
+    """Seconds of a builtin_interfaces/Time, from rclpy or from rosbags alike."""
+    return stamp.sec + stamp.nanosec * 1e-9

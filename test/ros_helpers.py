@@ -1,0 +1,148 @@
+"""
+Shared test helpers over DDS: the rig that plays the sim and the planner, message builders.
+
+rclpy is imported here, so only the node tests load it.
+"""
+
+import time
+
+from builtin_interfaces.msg import Duration, Time
+from delta_balance import protocol
+from delta_balance.nodes import support
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from helpers import START
+import numpy as np
+from rclpy.duration import Duration as RclpyDuration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+TIMEOUT = 60.0  # s for any one answer, on a loaded machine
+RATE = 1000.0  # Hz, samples published per second, as by the sim
+CHUNK = 25  # samples between two calls of publish_samples' progress()
+PREDICTED = {'predicted_peak_force': 1513.5, 'predicted_peak_moment': 1717.25}
+NANOSECONDS = 1_000_000_000
+
+
+def stamp_of(seconds):
+    nanoseconds = round(seconds * 1e9)
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+class Rig(Node):
+    """The sim and the planner as the monitor sees them, and an ear for its metrics."""
+
+    def __init__(self, context, robot):
+        super().__init__('rig', namespace='delta', context=context)
+        self.robot = robot
+        self.wrench = self.create_publisher(WrenchStamped, protocol.BASE_WRENCH,
+                                            support.SENSOR_DATA)
+        self.joints = self.create_publisher(JointState, protocol.JOINT_STATES,
+                                            support.SENSOR_DATA)
+        self.sim_status = self.create_publisher(DiagnosticArray, protocol.SIM_STATUS,
+                                                support.RELIABLE)
+        self.planner_status = self.create_publisher(DiagnosticArray, protocol.PLANNER_STATUS,
+                                                    support.RELIABLE)
+        self.goals = self.create_publisher(PointStamped, protocol.GOAL, support.RELIABLE)
+        self.payload = self.create_publisher(Float64, protocol.PAYLOAD_MASS,
+                                             support.LATCHED)
+        self.metrics = []
+        self.metrics_in = self.create_subscription(DiagnosticArray, protocol.MONITOR_METRICS,
+                                                   self.metrics.append, support.RELIABLE)
+        self.spinner = SingleThreadedExecutor(context=context)
+        self.spinner.add_node(self)
+        self.sent = {}
+
+    def spin_until(self, condition, what):
+        deadline = time.monotonic() + TIMEOUT
+        while not condition():
+            assert time.monotonic() < deadline, f'timed out waiting for {what}'
+            self.spinner.spin_once(timeout_sec=0.02)
+
+    def wait_for_monitor(self):
+        publishers = (self.wrench, self.joints, self.sim_status, self.planner_status,
+                      self.goals, self.payload)
+        self.spin_until(lambda: all(p.get_subscription_count() > 0 for p in publishers)
+                        and self.metrics_in.get_publisher_count() > 0, 'the monitor')
+
+    def count(self, publisher):
+        self.sent[publisher.topic_name] = self.sent.get(publisher.topic_name, 0) + 1
+
+    def publish_samples(self, wrench, joints, rows, progress=lambda: None):
+        """Publish the samples of ``rows`` at the sim's pace (best effort drops bursts)."""
+        names = list(self.robot.joint_names)
+        started = time.monotonic()
+        for count, index in enumerate(rows):
+            while time.monotonic() < started + count / RATE:
+                self.spinner.spin_once(timeout_sec=max(0.0, started + count / RATE
+                                                       - time.monotonic()))
+            message = WrenchStamped()
+            message.header.stamp = stamp_of(wrench.stamp[index])
+            message.header.frame_id = protocol.BASE_FRAME
+            force, moment = message.wrench.force, message.wrench.torque
+            force.x, force.y, force.z = wrench.force[index].tolist()
+            moment.x, moment.y, moment.z = wrench.moment[index].tolist()
+            state = JointState(name=names, position=joints.positions[index].tolist())
+            state.header.stamp = message.header.stamp
+            self.wrench.publish(message)
+            self.joints.publish(state)
+            self.count(self.wrench)
+            self.count(self.joints)
+            if count % CHUNK == CHUNK - 1:
+                progress()
+
+    def publish_status(self, publisher, stamp, name, message, level=DiagnosticStatus.OK,
+                       **values):
+        publisher.publish(support.status_array(stamp_of(stamp), name, level, message, values))
+        self.count(publisher)
+
+    def play_move(self, plan, trajectory_id, wrench, joints):
+        """Play the planner's status, then the sim's: accepted, executing, samples, done."""
+        self.publish_status(self.planner_status, START - 1.0, 'delta_balance/planner',
+                            'planned', profile=plan.profile, payload=plan.payload,
+                            **PREDICTED)
+        # Acknowledged: the monitor has discovered this node's endpoints, the best-effort
+        # streams' too, so that their samples are not lost to a reader still matching.
+        assert self.planner_status.wait_for_all_acked(RclpyDuration(seconds=TIMEOUT))
+        self.publish_status(self.sim_status, START - 0.5, 'delta_balance/sim', 'accepted',
+                            trajectory_id=trajectory_id)
+        rest = int(np.sum(wrench.stamp < START))
+        self.publish_samples(wrench, joints, range(rest))
+        self.publish_status(self.sim_status, START, 'delta_balance/sim', 'executing',
+                            trajectory_id=trajectory_id)
+        self.publish_samples(wrench, joints, range(rest, len(wrench.stamp)))
+        self.publish_status(self.sim_status, START + plan.duration, 'delta_balance/sim',
+                            'done', trajectory_id=trajectory_id)
+
+
+def metrics_of(array):
+    (status,) = array.status
+    return dict({pair.key: pair.value for pair in status.values}, level=status.level,
+                message=status.message)
+
+
+def trajectory_message(joint_names, times, positions, velocities=None, accelerations=None,
+                       stamp_ns=0):
+    """Build a JointTrajectory message, one point per time."""
+    message = JointTrajectory(joint_names=list(joint_names))
+    message.header.stamp = Time(sec=stamp_ns // NANOSECONDS, nanosec=stamp_ns % NANOSECONDS)
+    for index, seconds in enumerate(times):
+        nanoseconds = round(seconds * NANOSECONDS)
+        point = JointTrajectoryPoint(
+            positions=[float(value) for value in positions[index]],
+            time_from_start=Duration(sec=nanoseconds // NANOSECONDS,
+                                     nanosec=nanoseconds % NANOSECONDS))
+        if velocities is not None:
+            point.velocities = [float(value) for value in velocities[index]]
+        if accelerations is not None:
+            point.accelerations = [float(value) for value in accelerations[index]]
+        message.points.append(point)
+    return message
+
+
+def hold_message(robot, positions, duration=0.05, stamp_ns=0):
+    """Stay at ``positions`` for ``duration`` s: a valid trajectory from where the robot is."""
+    return trajectory_message(robot.joint_names, [duration], [positions], stamp_ns=stamp_ns)
