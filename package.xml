@@ -3,11 +3,15 @@
 <package format="3">
   <name>delta_balance</name>
   <version>0.1.0</version>
-  <description>Delta robot ball balancing: kinematics, planning, simulation and ROS 2 nodes.</description>
+  <description>Shaking-force balancing of Delta robots by centre-of-mass motion planning: a planner, a PyBullet simulator of the robot on its frame and a monitor that measures and records the shaking, as ROS 2 nodes.</description>
   <maintainer email="delta-balance@example.com">delta_balance developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -15,6 +19,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -14,7 +14,8 @@ setup(
         ('share/ament_index/resource_index/packages',
             ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.json')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=[
         'numpy',
@@ -27,7 +28,8 @@ setup(
     zip_safe=True,
     maintainer='delta_balance developers',
     maintainer_email='delta-balance@example.com',
-    description='Delta robot ball balancing: kinematics, planning, simulation and ROS 2 nodes.',
+    description='Shaking-force balancing of Delta robots by centre-of-mass motion planning: '
+                'planner, PyBullet simulator and monitor nodes for ROS 2.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
@@ -35,6 +37,7 @@ setup(
             'planner_node = delta_balance.nodes.planner_node:main',
             'sim_node = delta_balance.nodes.sim_node:main',
             'monitor_node = delta_balance.nodes.monitor_node:main',
+            'cell_controller = delta_balance.nodes.cell_controller:main',
             'delta-balance = delta_balance.cli:main',
         ],
     },

@@ -22,6 +22,7 @@ from delta_balance.commands.demo import NodeProcesses, NODES, ros_environment
 from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
 from delta_balance.nodes.cell_controller import CellController
+from delta_balance.nodes.support import with_default_namespace
 from delta_balance.planning.paper import BALANCED, PAPER_MOVE
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -57,7 +58,7 @@ def play(folder):
             nodes.start(name, [f'bag_path:={folder / "bag"}'] if name == 'monitor_node'
                         else [])
         context = rclpy.Context()
-        rclpy.init(context=context)
+        rclpy.init(context=context, args=with_default_namespace([]))
         controller = CellController(context=context, watch=nodes.check_running)
         controller.create_subscription(
             PointStamped, protocol.GOAL, lambda goal: goals.append(stamp_ns(goal.header.stamp)),

@@ -5,7 +5,7 @@
 # SIGTERM); `delta-balance analyze BAG` recomputes the metrics from it.
 /**/monitor_node:
   ros__parameters:
-    robot_description: ''   # robot description YAML; '' = the built-in paper_delta.yaml
+    robot_config: ''        # robot description YAML; '' = the built-in paper_delta.yaml
     bag_path: ''            # '' = delta_bag_<date>_<time> in the working directory; an
                             # existing path is never overwritten (a numbered one is taken)
     storage: mcap           # mcap or sqlite3

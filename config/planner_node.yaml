@@ -1,11 +1,11 @@
 # Parameters of planner_node (delta_balance/nodes/planner_node.py), which plans each goal:
 #   planner_node --ros-args --params-file config/planner_node.yaml
-# All but robot_description can be changed while it runs (ros2 param set, or a cell
+# All but robot_config can be changed while it runs (ros2 param set, or a cell
 # controller's SetParameters call); a wrong value is refused with its reason, the old one
 # kept.  The payload is not a parameter: the planner plans with what /delta/payload_mass says.
 /**/planner_node:
   ros__parameters:
-    robot_description: ''            # robot YAML; '' = the built-in paper_delta.yaml
+    robot_config: ''                 # robot YAML; '' = the built-in paper_delta.yaml
     # profiles: com_bangbang (the paper's), com_quintic, platform_bangbang, platform_quintic
     profile: com_bangbang
     baseline_profile: platform_quintic  # its predicted peaks go on every status, to compare

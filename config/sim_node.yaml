@@ -4,7 +4,7 @@
 # the sim carries what /delta/payload_mass says, as the planner plans with it.
 /**/sim_node:
   ros__parameters:
-    robot_description: ''     # robot description YAML; '' = the built-in config/paper_delta.yaml
+    robot_config: ''          # robot description YAML; '' = the built-in config/paper_delta.yaml
     rate: 1000.0              # Hz: physics steps, /delta/joint_states and /delta/base_wrench
     real_time: true           # false: step as fast as possible and publish /clock
     gui: false                # true: open the PyBullet window

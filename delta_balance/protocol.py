@@ -20,6 +20,7 @@ SIM_STATUS = 'sim/status'                # diagnostic_msgs/DiagnosticArray
 MONITOR_METRICS = 'monitor/metrics'      # diagnostic_msgs/DiagnosticArray, one per move
 MONITOR_STATUS = 'monitor/status'        # diagnostic_msgs/DiagnosticArray, latched: recording?
 CLOCK = '/clock'                         # rosgraph_msgs/Clock, when the sim is not real time
+ROBOT_DESCRIPTION = 'robot_description'  # std_msgs/String, latched: the URDF the sim builds
 
 
 class Level:
@@ -72,6 +73,7 @@ class Key:
     MAX_TRACKING_ERROR = 'max_tracking_error'
     SATURATED = 'saturated'
     LATE_STEPS = 'late_steps'
+    MEASURING = 'measuring'    # monitor status: its streams and statuses are all heard
 
 
 TRUE, FALSE = 'true', 'false'  # how a boolean value is written

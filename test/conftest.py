@@ -54,12 +54,13 @@ def rclpy_context():
     A private context keeps one test's nodes and shutdown away from the
     others (the global default context can only be initialised once at a
     time).  rclpy is imported here, not at module level, so tests of the pure
-    Python library never load rclpy or DDS.
+    Python library never load rclpy or DDS.  Its nodes land in /delta, the suite's
+    namespace, by a global remap as on a command line: no constructor names it.
     """
     import rclpy
 
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, args=['--ros-args', '-r', '__ns:=/delta'])
     try:
         yield context
     finally:

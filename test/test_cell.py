@@ -14,6 +14,7 @@ from delta_balance import protocol
 from delta_balance.cell import CellMove, paper_scenario
 from delta_balance.commands.demo import NodeProcesses, NODES
 from delta_balance.nodes.cell_controller import CellController, status_values
+from delta_balance.nodes.support import with_default_namespace
 from delta_balance.planning.paper import BALANCED, PAPER_MOVE
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
@@ -41,7 +42,7 @@ def cell_run(tmp_path_factory):
         for name in NODES:
             nodes.start(name, [f'bag_path:={bag}'] if name == 'monitor_node' else [])
         context = rclpy.Context()
-        rclpy.init(context=context)
+        rclpy.init(context=context, args=with_default_namespace([]))
         controller = CellController(context=context, watch=nodes.check_running)
         try:
             home = paper_scenario()[0]

@@ -19,6 +19,7 @@ from delta_balance.commands.demo import executable, NodeProcesses
 from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.nodes import support
 from delta_balance.nodes.cell_controller import status_values
+from delta_balance.nodes.support import with_default_namespace
 from delta_balance.planning.paper import PAPER_MOVE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
@@ -110,7 +111,7 @@ def cell(ros_env, tmp_path):
 
     nodes = NodeProcesses(ros_env, tmp_path)
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, args=with_default_namespace([]))
     probe = Probe(context)
     try:
         for name in ('sim_node', 'planner_node'):

@@ -384,24 +384,24 @@ def test_profile_and_duration_change_while_it_runs(cell, robot):
 
 DEFAULTS = {'profile': 'com_bangbang', 'baseline_profile': 'platform_quintic',
             'move_duration': 0.1264, 'sample_rate': 1000.0, 'frame_id': 'delta_base',
-            'state_timeout': 1.0, 'robot_description': ''}
+            'state_timeout': 1.0, 'robot_config': ''}
 WRONG_PARAMETERS = [  # name, value, what the refusal says
     ('profile', 'fastest', "profile 'fastest' is not one of com_bangbang, com_quintic"),
     ('profile', 1.0, 'Wrong parameter type'),
     ('baseline_profile', '', "baseline_profile '' is not one of"),
     ('baseline_profile', True, 'Wrong parameter type'),
-    ('move_duration', -0.1, 'move_duration -0.1 must be a finite number > 0'),
-    ('move_duration', math.nan, 'move_duration nan must be a finite number > 0'),
+    ('move_duration', -0.1, 'Parameter move_duration out of range'),
+    ('move_duration', math.nan, 'Parameter move_duration out of range'),
     ('move_duration', 'fast', 'Wrong parameter type'),
-    ('sample_rate', math.inf, 'sample_rate inf must be a finite number > 0'),
-    ('sample_rate', 0.0, 'sample_rate 0.0 must be a finite number > 0'),
+    ('sample_rate', math.inf, 'Parameter sample_rate out of range'),
+    ('sample_rate', 0.0, 'Parameter sample_rate out of range'),
     ('sample_rate', 1000, 'Wrong parameter type'),
-    ('frame_id', '', 'frame_id must not be empty'),
+    ('frame_id', '', "frame_id '': must not be empty"),
     ('frame_id', 2.0, 'Wrong parameter type'),
-    ('state_timeout', 0.0, 'state_timeout 0.0 must be a finite number > 0'),
-    ('state_timeout', -math.inf, 'state_timeout -inf must be a finite number > 0'),
+    ('state_timeout', 0.0, 'Parameter state_timeout out of range'),
+    ('state_timeout', -math.inf, 'Parameter state_timeout out of range'),
     ('state_timeout', 'long', 'Wrong parameter type'),
-    ('robot_description', '/elsewhere.yaml', 'read-only'),
+    ('robot_config', '/elsewhere.yaml', 'read-only'),
 ]
 
 

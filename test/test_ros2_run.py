@@ -16,7 +16,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 PACKAGE = 'delta_balance'
-EXECUTABLES = ['planner_node', 'sim_node', 'monitor_node', 'delta-balance']
+EXECUTABLES = ['planner_node', 'sim_node', 'monitor_node', 'cell_controller', 'delta-balance']
 TIMEOUT = 120
 
 
@@ -75,12 +75,20 @@ def test_install_layout(install_base, ros_env):
     assert (prefix / 'share/ament_index/resource_index/packages' / PACKAGE).is_file()
     assert (share / 'package.xml').is_file()
     assert (share / 'config' / 'paper_delta.yaml').is_file()
+    assert (share / 'launch' / 'delta_balance.launch.py').is_file()
     # The installed copy, not the source tree or the venv's editable install, is imported.
     result = subprocess.run(
         [sys.executable, '-c', f'import {PACKAGE}; print({PACKAGE}.__file__)'],
         cwd=install_base, env=env, capture_output=True, text=True, timeout=TIMEOUT)
     assert result.returncode == 0, result.stderr
     assert Path(result.stdout.strip()).is_relative_to(prefix)
+    # ... and it finds its config through the ament index, in share/.
+    result = subprocess.run(
+        [sys.executable, '-c', f'from {PACKAGE}.model.description import config_directory; '
+         'print(config_directory())'],
+        cwd=install_base, env=env, capture_output=True, text=True, timeout=TIMEOUT)
+    assert result.returncode == 0, result.stderr
+    assert Path(result.stdout.strip()) == share / 'config'
 
 
 @pytest.mark.parametrize('name', EXECUTABLES)

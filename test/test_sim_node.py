@@ -296,7 +296,7 @@ def test_carries_the_payload_it_is_told(make_probe, robot):
 
 def test_validates_its_parameters(make_probe, rclpy_context):
     for name, value, reason in (('rate', 0.5, 'rate'),
-                                ('robot_description', '/nonexistent/robot.yaml', 'cannot read')):
+                                ('robot_config', '/nonexistent/robot.yaml', 'cannot read')):
         with pytest.raises(InvalidParameterValueException, match=reason):
             SimNode(context=rclpy_context, parameter_overrides=[Parameter(name, value=value)])
     sim = make_probe().sim

@@ -91,10 +91,12 @@ def play_scenario(watch):
     from rclpy.signals import SignalHandlerOptions
 
     from delta_balance.nodes.cell_controller import CellController
+    from delta_balance.nodes.support import with_default_namespace
 
     context = rclpy.Context()
     # Ctrl-C stays a KeyboardInterrupt here, so that the nodes are stopped in order.
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(context=context, args=with_default_namespace([]),
+               signal_handler_options=SignalHandlerOptions.NO)
     controller = CellController(context=context, watch=watch)
     try:
         return controller.play(paper_scenario(), progress=lambda *figures: print(

@@ -1,19 +1,14 @@
 """
 cell_controller: play the demo's scenario over the topics, as a PLC bridge would.
 
-For each move of :func:`delta_balance.cell.paper_scenario` it sets the planner's ``profile``
-and ``move_duration`` through its parameter service, publishes the payload (latched) when
-it changes and the goal, then waits for the planner's status, the sim's ``accepted`` and
-``done`` and the monitor's metrics of that trajectory.  Anything refused, or not heard of
-within the timeout, stops the scenario with a :class:`CellError` that says what it waited
-for.  The homing move is the exception: it is sent again until the whole chain answers,
-because that the cell sees every node does not mean that the nodes already see each other
-(the planner refuses a goal, ``transient``, until it has matched the sim and has a current
-joint state).  Run it with
-``python -m delta_balance.nodes.cell_controller`` next to the three nodes;
-``delta-balance demo`` starts them and runs it in its own process.
+Waits until the planner, the sim and the monitor hear each other, then plays each move of
+:func:`delta_balance.cell.paper_scenario` (planner settings through its parameter service,
+payload latched, goal) and waits for the planner's status, the sim's ``accepted`` and
+``done`` and the monitor's metrics of that trajectory; prints the table.  Run it with
+``ros2 run delta_balance cell_controller`` next to the three nodes.
 """
 
+import argparse
 import sys
 import time
 
@@ -29,6 +24,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -51,9 +47,9 @@ class Unheard(CellError):
 class CellController(Node):
     """Goals, payload and planner settings out; planner, sim and monitor statuses in."""
 
-    def __init__(self, *, context=None, namespace='delta', watch=None):
+    def __init__(self, *, context=None, watch=None):
         """``watch()``, called while waiting, may raise CellError (a node has died)."""
-        super().__init__('cell_controller', namespace=namespace, context=context)
+        super().__init__('cell_controller', context=context)
         self._watch = watch
         self._goal = self.create_publisher(PointStamped, protocol.GOAL, support.RELIABLE)
         self._payload = self.create_publisher(Float64, protocol.PAYLOAD_MASS,
@@ -66,6 +62,9 @@ class CellController(Node):
             self.create_subscription(DiagnosticArray, topic, received.append,
                                      support.RELIABLE)
             for topic, received in self.statuses.items()]
+        self._monitor_status = []
+        self.create_subscription(DiagnosticArray, protocol.MONITOR_STATUS,
+                                 self._monitor_status.append, support.LATCHED)
         self._joint_state = None
         self._joint_states = self.create_subscription(
             JointState, protocol.JOINT_STATES, self._on_joint_state, support.SENSOR_DATA)
@@ -112,6 +111,7 @@ class CellController(Node):
                         f'the parameter service of {PLANNER}', timeout)
         self.spin_until(lambda: self._joint_state is not None,
                         f'{protocol.JOINT_STATES} from {SIM}', timeout)
+        self.spin_until(self._monitor_is_measuring, f'{MONITOR} to hear the sim', timeout)
         self.destroy_subscription(self._joint_states)  # one proves the sim steps; 1 kHz costs
 
     def play_move(self, move, timeout=STEP_TIMEOUT):
@@ -219,6 +219,11 @@ class CellController(Node):
             return None
         return self.spin_until(find, what, timeout)
 
+    def _monitor_is_measuring(self):
+        """Tell whether the monitor's latest (latched) status says it hears the sim."""
+        return bool(self._monitor_status) and status_values(
+            self._monitor_status[-1].status[0]).get(Key.MEASURING) == TRUE
+
     def _on_joint_state(self, message):
         self._joint_state = message
 
@@ -232,7 +237,12 @@ def status_values(status):
 
 def main(argv=None):
     """Play the paper's scenario against running nodes and print the table."""
-    rclpy.init(args=argv)
+    argv = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(
+        prog='cell_controller', description=__doc__.strip().splitlines()[0],
+        epilog='ROS arguments follow --ros-args, e.g. -r __ns:=/cell_a')
+    parser.parse_args(remove_ros_args(argv)[1:])
+    rclpy.init(args=support.with_default_namespace(argv))
     controller = CellController()
     try:
         results = controller.play(paper_scenario(), progress=lambda *figures: print(

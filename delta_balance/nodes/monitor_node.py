@@ -21,6 +21,7 @@ does each status before it is handled, so that the samples received before it co
 """
 
 import json
+import math
 from pathlib import Path
 import time
 
@@ -31,12 +32,11 @@ from delta_balance.analysis.records import JointSeries, WrenchSeries
 from delta_balance.analysis.segmenter import MoveSegmenter
 from delta_balance.analysis.shaking import evaluate_move
 from delta_balance.errors import DeltaBalanceError
-from delta_balance.model.description import load_robot, RobotDescriptionError
-from delta_balance.nodes import support
-from delta_balance.protocol import Event, Source
+from delta_balance.model.description import load_robot
+from delta_balance.nodes import parameters, support
+from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, WrenchStamped
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -45,34 +45,38 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
-# DiagnosticArray, latched: recording, or not and why.  Not recorded: a bag holds the topics
-# of interface's contract.
-# Best effort like the sensor-data publishers, but deep: a 1 kHz stream must wait in the
-# reader, not be dropped, while the executor is busy with another callback.
-STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
-                    durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+# Best effort, but deep: a 1 kHz stream must wait in the reader, not be dropped, while the
+# executor is busy with another callback.
+STREAM_READER = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                           durability=DurabilityPolicy.VOLATILE,
+                           history=HistoryPolicy.KEEP_LAST)
 RECORDED_TOPICS = (
     (protocol.GOAL, PointStamped, support.RELIABLE),
     (protocol.PAYLOAD_MASS, Float64, support.LATCHED),
     (protocol.JOINT_TRAJECTORY, JointTrajectory, support.RELIABLE),
     (protocol.PLANNER_STATUS, DiagnosticArray, support.RELIABLE),
-    (protocol.JOINT_STATES, JointState, STREAM),
-    (protocol.BASE_WRENCH, WrenchStamped, STREAM),
+    (protocol.JOINT_STATES, JointState, STREAM_READER),
+    (protocol.BASE_WRENCH, WrenchStamped, STREAM_READER),
     (protocol.SIM_STATUS, DiagnosticArray, support.RELIABLE),
     (protocol.MONITOR_METRICS, DiagnosticArray, support.RELIABLE),
-    (protocol.CLOCK, Clock, STREAM),
+    (protocol.CLOCK, Clock, STREAM_READER),
 )
 BUFFER_CAPACITY = 2 ** 17  # samples kept for cutting moves: 131 s at 1 kHz
 CHECK_PERIOD = 0.02  # s between takes of the streams and checks for moves ready to measure
 DATA_GRACE = 1.0  # s to wait, after a move ended, for samples up to its end
 RETRY_PERIOD = 10.0  # s between attempts to open a bag after one could not be written
 PARAMETERS = (
-    ('robot_description', '', "robot description YAML file ('' = the built-in paper robot)"),
-    ('bag_path', '', "where to record ('' = delta_bag_<date>_<time> in the working "
-     'directory); an existing path is never overwritten: a free name is taken'),
-    ('storage', 'mcap', 'bag storage: ' + ', '.join(bags.STORAGE_PLUGINS)),
-    ('record', True, 'record the topics to a bag (false: metrics only)'),
+    parameters.ROBOT_CONFIG,
+    parameters.Spec('bag_path', '', "where to record ('' = delta_bag_<date>_<time> in the "
+                    'working directory); an existing path is never overwritten: a free name '
+                    'is taken', read_only=True),
+    parameters.Spec('storage', 'mcap', 'bag storage', read_only=True,
+                    choices=tuple(bags.STORAGE_PLUGINS)),
+    parameters.Spec('record', True, 'record the topics to a bag (false: metrics only)',
+                    read_only=True),
 )
+# Matched before the monitor says it is measuring: a move it cannot hear would be lost.
+HEARD_BEFORE_MEASURING = (protocol.PLANNER_STATUS, protocol.SIM_STATUS)
 
 
 class MonitorNode(Node):
@@ -80,22 +84,24 @@ class MonitorNode(Node):
 
     EXECUTABLE = 'monitor_node'
 
-    def __init__(self, *, context=None, namespace='delta', parameter_overrides=None):
-        super().__init__('monitor_node', namespace=namespace, context=context,
-                         parameter_overrides=parameter_overrides)
-        self.add_on_set_parameters_callback(self._check_parameters)
-        for name, default, description in PARAMETERS:
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=description + '; fixed at start', read_only=True))
-        self.robot = load_robot(self.get_parameter('robot_description').value)
+    def __init__(self, **node_options):
+        super().__init__('monitor_node', **node_options)
+        values = parameters.declare(self, PARAMETERS)
+        self.robot = load_robot(values['robot_config'] or None)
         self._status = self.create_publisher(DiagnosticArray, protocol.MONITOR_STATUS,
                                              support.LATCHED)
-        self._bag_path = Path(self.get_parameter('bag_path').value or bags.default_bag_path())
+        self._bag_path = Path(values['bag_path'] or bags.default_bag_path())
+        self._storage = values['storage']
         self._recorder = None
         self._retry_at = None  # monotonic time of the next attempt to record, if failed
         self.unrecorded = 0  # messages received while the bag could not be written
-        if self.get_parameter('record').value:
+        self.measuring = False  # every stream and status of a move is heard
+        self._latest_status = (DiagnosticStatus.OK, Event.NOT_RECORDING,
+                               {Key.REASON: 'record is false'})
+        if values['record']:
             self._open_bag()
+        else:
+            self._publish_status(*self._latest_status[:2], **self._latest_status[2])
         self.received = {}
         self._wrench = SampleBuffer(WrenchSeries.WIDTH, BUFFER_CAPACITY)
         self._joints = SampleBuffer(JointSeries.WIDTH, BUFFER_CAPACITY)
@@ -113,22 +119,9 @@ class MonitorNode(Node):
             for name, message_type, qos in RECORDED_TOPICS]
         self.create_timer(CHECK_PERIOD, self._check)
 
-    def _check_parameters(self, parameters):
-        for parameter in parameters:
-            if parameter.name == 'robot_description':
-                try:
-                    load_robot(parameter.value)
-                except RobotDescriptionError as error:
-                    return SetParametersResult(successful=False, reason=str(error))
-            if parameter.name == 'storage' and parameter.value not in bags.STORAGE_PLUGINS:
-                return SetParametersResult(
-                    successful=False, reason=f'storage {parameter.value!r} is not one of '
-                                             f'{", ".join(bags.STORAGE_PLUGINS)}')
-        return SetParametersResult(successful=True)
-
     def _open_bag(self):
         try:
-            recorder = bags.BagRecorder(self._bag_path, self.get_parameter('storage').value)
+            recorder = bags.BagRecorder(self._bag_path, self._storage)
         except bags.BagError as error:
             self._not_recording(str(error))
             return
@@ -156,10 +149,23 @@ class MonitorNode(Node):
                              error=reason, unrecorded=self.unrecorded)
 
     def _publish_status(self, level, message, **values):
+        """Say whether it records (latched), and whether it is measuring yet."""
+        self._latest_status = (level, message, values)
         if not self.context.ok():  # a bag failing as the node stops on a signal: logged only
             return
-        self._status.publish(support.status_array(self.get_clock().now().to_msg(),
-                                                  Source.MONITOR, level, message, values))
+        self._status.publish(support.status_array(
+            self.get_clock().now().to_msg(), Source.MONITOR, level, message,
+            dict(values, **{Key.MEASURING: self.measuring})))
+
+    def _check_measuring(self):
+        """Measuring once samples of both streams came and both statuses' senders match."""
+        heard = not (math.isnan(self._wrench.latest[0]) or math.isnan(self._joints.latest[0]))
+        if heard and all(self.count_publishers(self.resolve_topic_name(name)) > 0
+                         for name in HEARD_BEFORE_MEASURING):
+            self.measuring = True
+            self.get_logger().info("measuring: the sim's streams and statuses are heard")
+            self._publish_status(self._latest_status[0], self._latest_status[1],
+                                 **self._latest_status[2])
 
     def destroy_node(self):
         """
@@ -207,7 +213,7 @@ class MonitorNode(Node):
             if decode and decoder is not None:
                 decoder(data, bags.receive_seconds(receive_ns))
 
-        if qos is STREAM:
+        if qos is STREAM_READER:
             # Nothing is incompatible with a best-effort volatile reader: no QoS event
             # handlers, and the timer takes the waiting samples in batches.
             subscription = self.create_subscription(
@@ -249,6 +255,8 @@ class MonitorNode(Node):
         if self._retry_at is not None and time.monotonic() >= self._retry_at:
             self._open_bag()
         self._take_streams()
+        if not self.measuring:
+            self._check_measuring()
         now = time.time()
         self._ended_now(self._segmenter.check_silence(now), now)
         waiting = []

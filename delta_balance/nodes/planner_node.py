@@ -1,32 +1,11 @@
 """
-planner_node: plan each goal into a rest-to-rest JointTrajectory for the robot.
+planner_node: plan each goal on /delta/goal into a rest-to-rest JointTrajectory for the sim.
 
-A goal on /delta/goal (PointStamped in ``frame_id``; an empty frame means that frame) is
-planned with ``profile`` in ``move_duration`` s from the forward kinematics of the latest
-/delta/joint_states, carrying the latest latched /delta/payload_mass.  Every goal it takes
-gets one status on /delta/planner/status, OK ``planned`` with the plan's predictions and
-those of ``baseline_profile``, or ERROR ``refused: <reason>``; only a planned goal publishes
-/delta/joint_trajectory.  A payload outside [0, masses.payload_max] gets an ERROR status
-``refused payload: <reason>`` and the previous payload is kept.  ``profile``,
-``baseline_profile``, ``move_duration``, ``sample_rate``, ``frame_id`` and ``state_timeout``
-can be changed while the node runs; a wrong value is refused with the reason and the old
-one kept.
-
-Goals are refused, with ``transient: true`` on the status (the same goal may pass later),
-while the cell cannot take a move: no joint state received within ``state_timeout`` s (the
-sim is down, or has not started: a stale state must not be planned from), no subscriber of
-the trajectory (it would be lost), or a move in flight.  One move at a time: from the
-trajectory it publishes until the sim's ``done`` or ``rejected`` of it (at most
-``move_duration`` + ``state_timeout`` s, in case the sim dies before it answers), every
-goal is refused ``busy``, a status and no planning.  The goal subscription is RELIABLE,
-KEEP_LAST 10: of a flood faster than that, DDS drops the older unread goals, unanswered.
-
-The joint states are not a callback: the latest one is taken from the subscription when a
-goal comes, since a thousand wake-ups a second of rclpy's executor cost half a core; its
-receive time tells its age.
+Plans from the latest joint state with the latched payload; one status per goal on
+planner/status (``planned`` with the predictions, or ``refused: <reason>``).  The topic
+contract, the refusals and the one-move-at-a-time policy are in the README.
 """
 
-import math
 import time
 
 from builtin_interfaces.msg import Duration
@@ -34,13 +13,12 @@ from delta_balance import protocol
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
 from delta_balance.model.kinematics import forward_kinematics
-from delta_balance.nodes import support
+from delta_balance.nodes import parameters, support
 from delta_balance.planning.planner import LimitError, plan_move, PROFILES
 from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -50,17 +28,17 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 # for a sim that runs late on a loaded machine, short enough after a sim restart.
 IN_FLIGHT_GRACE = 5.0
 PARAMETERS = (
-    ('robot_description', '', "robot description YAML file ('' = the built-in paper robot); "
-     'fixed at start', True),
-    ('profile', 'com_bangbang', 'how goals are planned: ' + ', '.join(PROFILES), False),
-    ('baseline_profile', 'platform_quintic', 'the profile whose predicted peaks go on each '
-     'status for comparison: ' + ', '.join(PROFILES), False),
-    ('move_duration', 0.1264, 'duration of every move, s (> 0)', False),
-    ('sample_rate', 1000.0, 'trajectory points per second, Hz (> 0)', False),
-    ('frame_id', protocol.BASE_FRAME, 'the frame goals must be given in (an empty goal '
-     'frame means this one)', False),
-    ('state_timeout', 1.0, 'a joint state received longer ago than this, s (> 0), is stale: '
-     'goals are refused until a current one comes', False),
+    parameters.ROBOT_CONFIG,
+    parameters.Spec('profile', 'com_bangbang', 'how goals are planned', choices=PROFILES),
+    parameters.Spec('baseline_profile', 'platform_quintic', 'the profile whose predicted peaks '
+                    'go on each status, for comparison', choices=PROFILES),
+    parameters.Spec('move_duration', 0.1264, 'duration of every move, s', limits=(1e-3, 60.0)),
+    parameters.Spec('sample_rate', 1000.0, 'trajectory points per second, Hz',
+                    limits=(1.0, 1e5)),
+    parameters.Spec('frame_id', protocol.BASE_FRAME, 'the frame goals must be given in (an '
+                    'empty goal frame means this one)', check=parameters.check_not_empty),
+    parameters.Spec('state_timeout', 1.0, 'a joint state received longer ago than this, s, is '
+                    'stale: goals are refused until a current one comes', limits=(1e-3, 60.0)),
 )
 
 
@@ -73,14 +51,9 @@ class PlannerNode(Node):
 
     EXECUTABLE = 'planner_node'
 
-    def __init__(self, *, context=None, namespace='delta', parameter_overrides=None):
-        super().__init__('planner_node', namespace=namespace, context=context,
-                         parameter_overrides=parameter_overrides)
-        self.add_on_set_parameters_callback(self._check_parameters)
-        for name, default, description, read_only in PARAMETERS:
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=description, read_only=read_only))
-        self.robot = load_robot(self._parameter('robot_description'))
+    def __init__(self, **node_options):
+        super().__init__('planner_node', **node_options)
+        self.robot = load_robot(parameters.declare(self, PARAMETERS)['robot_config'] or None)
         self._payload = 0.0
         self._joint_state = None
         self._joint_state_ns = None  # when it was received, system clock (as DDS stamps it)
@@ -108,13 +81,6 @@ class PlannerNode(Node):
 
     def _parameter(self, name):
         return self.get_parameter(name).value
-
-    def _check_parameters(self, parameters):
-        for parameter in parameters:
-            reason = parameter_error(parameter.name, parameter.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
 
     def _on_payload(self, message):
         try:
@@ -212,31 +178,13 @@ class PlannerNode(Node):
             plan = plan_move(self.robot, start, goal, duration, self._payload, profile,
                              self._parameter('sample_rate'))
         except DeltaBalanceError as error:
-            return dict(values, baseline_predicted_peak_force=math.nan,
-                        baseline_predicted_peak_moment=math.nan, baseline_reason=str(error))
+            return dict(values, baseline_reason=str(error))
         return dict(values, baseline_predicted_peak_force=plan.peak_shaking_force,
                     baseline_predicted_peak_moment=plan.peak_shaking_moment)
 
     def _publish_status(self, level, message, values):
         self._status.publish(support.status_array(
             self.get_clock().now().to_msg(), Source.PLANNER, level, message, values))
-
-
-def parameter_error(name, value):
-    """Say what is wrong with a parameter value, or return None if nothing is."""
-    if name == 'robot_description':
-        try:
-            load_robot(value)
-        except RobotDescriptionError as error:
-            return str(error)
-    elif name in ('profile', 'baseline_profile') and value not in PROFILES:
-        return f'{name} {value!r} is not one of {", ".join(PROFILES)}'
-    elif name in ('move_duration', 'sample_rate', 'state_timeout') \
-            and not (math.isfinite(value) and value > 0):
-        return f'{name} {value!r} must be a finite number > 0'
-    elif name == 'frame_id' and not value:
-        return 'frame_id must not be empty'
-    return None
 
 
 def trajectory_message(plan):

@@ -1,28 +1,10 @@
 """
-sim_node: the simulated Delta robot on its force plate, stepped at ``rate`` Hz.
+sim_node: the simulated Delta robot, stepped at ``rate`` Hz in its own physics thread.
 
-Every physics step publishes /delta/joint_states and /delta/base_wrench (frame delta_base,
-about O, the robot's weight included), and /clock when ``real_time`` is false.  The robot
-holds its position when idle and executes each trajectory on /delta/joint_trajectory that
-it accepts: a zero ``header.stamp`` starts it at the next step, a later one at that time
-(an earlier one at the next step).  The simulated robot carries what /delta/payload_mass
-says.  Moves are rest to rest, so a trajectory that arrives while another one is accepted
-and not done is refused with the reason ``busy``: nothing is blended or queued.  Every
-trajectory gets a ``trajectory_id`` and statuses on sim/status: ``accepted``, then
-``executing`` and ``done``, or ``rejected`` with its ``reason``.  Its subscription is the
-contract's RELIABLE, KEEP_LAST 10: of a flood faster than the sim answers, DDS keeps the
-latest 10 waiting and drops the older unread ones, unanswered; nothing of a refused
-trajectory is kept but the count, so a flood takes no more memory than that.
-
-The physics runs in its own thread, paced by ``time.perf_counter`` against absolute due
-times: an rclpy timer held only about 900 Hz on 2 cores even without physics, and skips
-the periods it misses.  A late step is caught up at once, so the simulated time does not
-drift from the wall clock; the steps of a move that started more than one period late are
-counted (``late_steps`` on done).  Stamps are the simulated time, the ROS time at start
-plus steps / rate, so that a trajectory stamped with another node's clock means the same in
-both modes.  As in :func:`delta_balance.sim.simulate`, at t_k the servo is given q(t_k) and
-(q(t_k+1) - q(t_k)) * rate; a joint state is stamped with the end of its step, the wrench
-with its start (a step's impulse is the acceleration centred on t_k).
+Publishes joint_states and base_wrench every step (reliable, KEEP_LAST), the URDF it builds
+on robot_description (latched), and executes each trajectory on joint_trajectory that it
+accepts, with statuses on sim/status.  Trajectory semantics, timing and refusals are in
+the README.
 """
 
 from dataclasses import dataclass
@@ -32,19 +14,19 @@ import time
 from delta_balance import protocol
 from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
 from delta_balance.model.kinematics import inverse_kinematics
-from delta_balance.nodes import support
+from delta_balance.nodes import parameters, support
 from delta_balance.planning.trajectory import make_trajectory, SampledTrajectory, TrajectoryError
 from delta_balance.protocol import Event, Key, Source, stamp_seconds
 from delta_balance.sim import DeltaSim
+from delta_balance.sim.model import robot_urdf
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectory
 
 # rclpy's and rclcpp's /clock subscriptions are best effort, depth 1.
@@ -69,40 +51,38 @@ class Execution:
     late_steps: int = 0
 
 
+PARAMETERS = (
+    parameters.ROBOT_CONFIG,
+    parameters.Spec('rate', 1000.0, 'physics steps and published states per second, Hz',
+                    read_only=True, limits=(1.0, 10000.0)),
+    parameters.Spec('real_time', True, 'pace the physics to the wall clock (false: as fast as '
+                    'possible, with /clock)', read_only=True),
+    parameters.Spec('gui', False, 'open the PyBullet window', read_only=True),
+    parameters.Spec('start_tolerance', 0.05, 'largest gap, rad, between the first point of a '
+                    'trajectory and the joints (a larger one is a jump and is refused)',
+                    limits=(0.0, 1.0)),
+)
+
+
 class SimNode(Node):
     """The simulated robot: physics thread, trajectory checks, state and status topics."""
 
     EXECUTABLE = 'sim_node'
 
-    def __init__(self, *, context=None, namespace='delta', parameter_overrides=None):
-        super().__init__('sim_node', namespace=namespace, context=context,
-                         parameter_overrides=parameter_overrides)
-        self.add_on_set_parameters_callback(self._check_parameters)
-        fixed = {'read_only': True}
-        self.declare_parameter('robot_description', '', ParameterDescriptor(
-            description="robot description YAML file ('' = the built-in paper robot)", **fixed))
-        self.declare_parameter('rate', 1000.0, ParameterDescriptor(
-            description='physics steps and published states per second, Hz',
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=10000.0)],
-            **fixed))
-        self.declare_parameter('real_time', True, ParameterDescriptor(
-            description='pace the physics to the wall clock (false: as fast as possible, '
-                        'with /clock)', **fixed))
-        self.declare_parameter('gui', False, ParameterDescriptor(
-            description='open the PyBullet window', **fixed))
-        self.declare_parameter('start_tolerance', 0.05, ParameterDescriptor(
-            description='largest gap, rad, between the first point of a trajectory and '
-                        'the joints (a larger one is a jump and is refused)',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0)]))
-        self.robot = load_robot(self.get_parameter('robot_description').value)
-        self.rate = self.get_parameter('rate').value
-        self.real_time = self.get_parameter('real_time').value
-        self._sim = DeltaSim(self.robot, rate=self.rate, gui=self.get_parameter('gui').value)
+    def __init__(self, **node_options):
+        super().__init__('sim_node', **node_options)
+        values = parameters.declare(self, PARAMETERS)
+        self.robot = load_robot(values['robot_config'] or None)
+        self.rate, self.real_time = values['rate'], values['real_time']
+        self._sim = DeltaSim(self.robot, rate=self.rate, gui=values['gui'])
 
+        self._description = self.create_publisher(String, protocol.ROBOT_DESCRIPTION,
+                                                  support.LATCHED)
+        self._description.publish(String(data=robot_urdf(self.robot)))
         self._joint_states = self.create_publisher(JointState, protocol.JOINT_STATES,
-                                                   support.SENSOR_DATA)
+                                                   support.STREAM)
         self._wrench = self.create_publisher(WrenchStamped, protocol.BASE_WRENCH,
-                                             support.SENSOR_DATA)
+                                             support.STREAM)
         self._status = self.create_publisher(DiagnosticArray, protocol.SIM_STATUS,
                                              support.RELIABLE)
         self._clock_publisher = None if self.real_time else self.create_publisher(
@@ -143,15 +123,6 @@ class SimNode(Node):
     def now_ns(self):
         """Return the simulated time of the latest state, ns."""
         return self._base_ns + round(self._steps * support.NANOSECONDS / self.rate)
-
-    def _check_parameters(self, parameters):
-        for parameter in parameters:
-            if parameter.name == 'robot_description':
-                try:
-                    load_robot(parameter.value)
-                except RobotDescriptionError as error:
-                    return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
 
     def _on_payload(self, message):
         try:

@@ -21,6 +21,10 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      history=HistoryPolicy.KEEP_LAST)
 SENSOR_DATA = qos_profile_sensor_data
+# The 1 kHz streams: reliable, as ros2_control's broadcasters publish them, so that a default
+# subscriber and a best-effort (sensor data) one both match; 0.1 s of history to resend from.
+STREAM = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 NANOSECONDS = 1_000_000_000
 
 
@@ -84,6 +88,13 @@ def time_message(nanoseconds):
     return Time(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
 
 
+def with_default_namespace(argv):
+    """Command-line arguments that put a node in /delta unless they remap ``__ns``."""
+    if any(argument.startswith('__ns:=') for argument in argv):
+        return list(argv)
+    return [*argv, '--ros-args', '-r', f'__ns:={NAMESPACE}']
+
+
 def run_node(node_class, description, argv=None):
     """
     Run a node as its ``main``: ``--help`` without DDS, then spin until SIGINT or SIGTERM.
@@ -107,7 +118,7 @@ def run_node(node_class, description, argv=None):
         epilog=f'ROS arguments follow --ros-args, e.g. --ros-args --params-file '
                f'config/{node_class.EXECUTABLE}.yaml -r __ns:={NAMESPACE}')
     parser.parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
+    rclpy.init(args=with_default_namespace(argv))
     node = None
     try:
         node = node_class()
