@@ -219,7 +219,7 @@ def test_a_goal_flood_is_refused_busy_one_move_at_a_time(cell):
 
 @pytest.mark.parametrize('parameter, why', [
     ('profile:=fastest', "profile 'fastest' is not one of"),
-    ('move_duration:=-1.0', 'move_duration -1.0 must be a finite number > 0'),
+    ('move_duration:=-1.0', 'Parameter move_duration out of range'),
     ('move_duration:=fast', 'move_duration'),
 ])
 def test_a_bad_start_up_parameter_is_one_line_and_status_2(ros_env, parameter, why):
