@@ -57,13 +57,14 @@ class DeltaBodies:
         return self.arm_joints + self.rod_joints
 
 
-def build_delta(client, robot, platform_mass):
+def build_delta(client, robot, platform_mass, mount=(-1, -1)):
     """
     Create the robot and its platform in ``client`` and close the loops.
 
-    The base is a free body pinned to the world at O by a fixed constraint (the force
-    plate, :meth:`DeltaSim.step` reads its reaction); no joint has a motor, damping or
-    friction, and the inertias are those written in the generated files.
+    The base is a free body fixed at O by a constraint to ``mount`` (body id, link index):
+    the world by default (the force plate, :meth:`DeltaSim.step` reads its reaction), or a
+    link of a compliant frame.  No joint has a motor, damping or friction, and the inertias
+    are those written in the generated files.
     """
     with tempfile.TemporaryDirectory() as folder:
         ids = []
@@ -87,7 +88,7 @@ def build_delta(client, robot, platform_mass):
                                 jointDamping=0.0, physicsClientId=client)
     _switch_off_motors(client, robot_id, arm_joints, rod_joints)
     base_constraint = pybullet.createConstraint(
-        robot_id, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 0],
+        robot_id, -1, *mount, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 0],
         physicsClientId=client)
     rod_tip = np.array([robot.forearm_at_elbow * robot.forearm_length, 0.0, 0.0])
     platform_offsets = _rod_attachments(robot, robot.platform_radius)
@@ -106,11 +107,16 @@ def build_delta(client, robot, platform_mass):
                        platform_joint_offsets=platform_offsets, base_mass=base_mass(robot))
 
 
-def assemble(client, bodies, robot, alpha):
-    """Put the robot at rest at joint angles ``alpha``, loops closed (forward kinematics)."""
+def assemble(client, bodies, robot, alpha, origin=(0.0, 0.0, 0.0)):
+    """
+    Put the robot at rest at joint angles ``alpha``, loops closed (forward kinematics).
+
+    Its base is put at ``origin`` (world, m), unrotated.
+    """
     alpha = np.asarray(alpha, dtype=float)
     platform = forward_kinematics(robot, alpha)
-    for body, position in ((bodies.robot_id, [0, 0, 0]), (bodies.platform_id, platform)):
+    origin = np.asarray(origin, dtype=float)
+    for body, position in ((bodies.robot_id, origin), (bodies.platform_id, platform + origin)):
         pybullet.resetBasePositionAndOrientation(body, list(position), [0, 0, 0, 1],
                                                  physicsClientId=client)
         pybullet.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=client)

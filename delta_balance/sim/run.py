@@ -7,7 +7,8 @@ semi-implicit integrator a step changes the velocity from (q_k - q_k-1) / dt to
 (q_k+1 - q_k) / dt, so its impulse is the acceleration centred on t_k, not on t_k+1.  The
 link accelerations and angular-momentum rates are the centred differences of the link
 positions and orientations, for the same t_k: they give what Newton and Euler say the
-wrench must be, independently of the force plate.
+wrench must be, independently of the force plate.  On a compliant frame the same holds, in
+the world frame, and ``SimResult.frame`` records what the frame did.
 """
 
 from dataclasses import dataclass
@@ -15,6 +16,7 @@ import math
 
 from delta_balance.dynamics import ShakingPeaks
 from delta_balance.robot import GRAVITY
+from delta_balance.sim.frame import FrameMotion, free_vibration_time
 from delta_balance.sim.model import loop_gaps
 from delta_balance.sim.simulator import DeltaSim
 from delta_balance.trajectory import make_trajectory
@@ -31,6 +33,7 @@ class SimResult(ShakingPeaks):
     Time series of one simulated move, one row per servo step (see the module doc).
 
     Per-link arrays (N, links, 3) follow ``link_masses``: arms, rods, platform last.
+    ``frame`` is what a compliant frame did (:class:`FrameMotion`), None on the force plate.
     """
 
     payload: float
@@ -51,6 +54,7 @@ class SimResult(ShakingPeaks):
     link_angular_momentum_rates: np.ndarray
     loop_gaps: np.ndarray
     static_force: np.ndarray
+    frame: FrameMotion = None
 
     @property
     def weight(self):
@@ -110,21 +114,25 @@ class SimResult(ShakingPeaks):
         return np.einsum('l,nlk->nk', self.link_masses, self.link_com_positions)
 
 
-def simulate(robot, plan, payload=None, rate=1000.0, hold=HOLD_TIME, **sim_options):
+def simulate(robot, plan, payload=None, rate=1000.0, hold=None, frame=None, **sim_options):
     """
     Run ``plan`` on a simulated ``robot`` carrying ``payload`` kg (default: the plan's).
 
     The servo follows the plan's joint trajectory sampled at ``rate``: at t_k it is given
     q(t_k) and (q(t_k+1) - q(t_k)) * rate.  The robot rests for SETTLE_TIME first (the
-    static force is read there) and ``hold`` s after.  Other options go to DeltaSim.
+    static force is read there) and ``hold`` s after: HOLD_TIME by default, or on a
+    compliant ``frame`` (see DeltaSim) long enough to see it vibrate freely.  Other options
+    go to DeltaSim.
     """
     payload = plan.payload if payload is None else payload
+    if hold is None:
+        hold = HOLD_TIME if frame is None else max(HOLD_TIME, free_vibration_time(frame))
     trajectory = make_trajectory(robot, plan.joint_names, plan.t, plan.joint_positions,
                                  plan.joint_velocities, plan.joint_accelerations)
     steps = math.ceil((plan.duration + hold) * rate - 1e-9)
     commands = trajectory.sample(np.arange(steps + 1) / rate)[0]
     velocity_commands = np.diff(commands, axis=0) * rate
-    with DeltaSim(robot, payload=payload, rate=rate, **sim_options) as sim:
+    with DeltaSim(robot, payload=payload, rate=rate, frame=frame, **sim_options) as sim:
         sim.reset(commands[0])
         for _ in range(max(1, round(SETTLE_TIME * rate))):
             at_rest = sim.step(commands[0], np.zeros(3))
@@ -133,6 +141,7 @@ def simulate(robot, plan, payload=None, rate=1000.0, hold=HOLD_TIME, **sim_optio
             states.append(sim.step(position, velocity))
             links.append(sim.link_states())
         bodies, masses, inertias = sim.bodies, sim.link_masses.copy(), sim.link_inertias.copy()
+        modes = None if sim.frame is None else sim.frame.modes
     taken, before = states[1:], states[:-1]  # what each step did, where it started
 
     def stacked(items, name):
@@ -140,6 +149,7 @@ def simulate(robot, plan, payload=None, rate=1000.0, hold=HOLD_TIME, **sim_optio
 
     positions = np.array([state.positions for state in links])
     orientations = np.array([state.orientations for state in links])
+    platform_positions = stacked(before, 'platform_position')
     return SimResult(
         payload=float(payload), rate=float(rate), t=np.arange(steps) / rate,
         commanded_positions=commands[:-1],
@@ -147,7 +157,7 @@ def simulate(robot, plan, payload=None, rate=1000.0, hold=HOLD_TIME, **sim_optio
         joint_velocities=stacked(before, 'joint_velocities'),
         joint_torques=stacked(taken, 'joint_torques'),
         saturated=stacked(taken, 'saturated'),
-        platform_positions=stacked(before, 'platform_position'),
+        platform_positions=platform_positions,
         platform_orientations=stacked(before, 'platform_orientation'),
         base_force=stacked(taken, 'base_force'),
         base_moment=stacked(taken, 'base_moment'),
@@ -158,7 +168,11 @@ def simulate(robot, plan, payload=None, rate=1000.0, hold=HOLD_TIME, **sim_optio
                                        axis=0) * rate ** 2,
         link_angular_momentum_rates=_angular_momentum_rates(orientations, inertias, rate),
         loop_gaps=loop_gaps(bodies, positions[:-1], orientations[:-1]).max(axis=1),
-        static_force=at_rest.base_force)
+        static_force=at_rest.base_force,
+        frame=None if modes is None else FrameMotion(
+            modes=modes, rate=float(rate), move_end=float(plan.duration),
+            displacements=stacked(before, 'frame_displacement'),
+            platform_positions=platform_positions))
 
 
 def _angular_momentum_rates(orientations, inertias, rate):

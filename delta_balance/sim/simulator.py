@@ -4,7 +4,9 @@ DeltaSim: the simulated Delta robot on a force plate, stepped one servo period a
 The base is pinned to the world by a fixed constraint at O; its reaction, read after every
 step, is the wrench that the robot puts on its frame (the force plate).  PyBullet's joint
 force/torque sensors are not used for it: they were measured about 2 % off in motion.
-The base frame is the world frame (the base is pinned at the origin, unrotated).
+The base frame is the world frame (the base is pinned at the origin, unrotated).  With a
+compliant ``frame`` (:mod:`delta_balance.sim.frame`) the base is fixed to the frame's modes
+instead and moves with them, unrotated; positions stay in the world frame.
 
 The constraints are solved by the Dantzig LCP solver, which solves them exactly: with
 PyBullet's default iterative solver (50 iterations) the weight at rest was 0.3 % off and
@@ -14,10 +16,13 @@ the platform turned by 3 mrad during the paper's move; with Dantzig both vanish.
 from dataclasses import dataclass
 import time as wall_clock
 
+from delta_balance.dynamics import _cross
 from delta_balance.kinematics import inverse_kinematics
 from delta_balance.robot import check_payload, GRAVITY
 from delta_balance.sim.bullet import pybullet, quiet
-from delta_balance.sim.model import assemble, build_delta, loop_gaps, platform_inertia
+from delta_balance.sim.frame import CompliantFrame
+from delta_balance.sim.model import (assemble, base_mass, build_delta, link_inertia, loop_gaps,
+                                     platform_inertia)
 import numpy as np
 
 SOLVER_ITERATIONS = 50  # for PyBullet's fallback when the Dantzig solver fails
@@ -31,6 +36,7 @@ class SimStep:
 
     The wrench is what the robot puts on its frame, about O, in the base frame, its weight
     included; ``saturated`` flags the joints whose servo torque hit ``torque_max``.
+    ``frame_displacement`` (modes,), m, is each frame mode's (empty on the force plate).
     """
 
     time: float
@@ -42,6 +48,7 @@ class SimStep:
     platform_orientation: np.ndarray
     base_force: np.ndarray
     base_moment: np.ndarray
+    frame_displacement: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -62,9 +69,12 @@ class DeltaSim:
 
     Headless unless ``gui``; as fast as possible unless ``real_time``, which paces
     :meth:`step` to the wall clock.  Use as a context manager, or call :meth:`close`.
+    The base is pinned to the world (the force plate) unless ``frame`` gives the modes of a
+    compliant frame (a Frame, or a sequence of modes) to hang it from.
     """
 
-    def __init__(self, robot, payload=0.0, rate=1000.0, gui=False, real_time=False):
+    def __init__(self, robot, payload=0.0, rate=1000.0, gui=False, real_time=False,
+                 frame=None):
         check_payload(robot, payload)
         if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0.0):
             raise ValueError(f'rate {rate!r} Hz must be a finite number > 0')
@@ -81,8 +91,13 @@ class DeltaSim:
                 constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
                 numSolverIterations=SOLVER_ITERATIONS, physicsClientId=self.client)
         self.payload = float(payload)
+        self.frame = None
         try:
-            self.bodies = build_delta(self.client, robot, robot.platform_mass_with(payload))
+            if frame is not None:
+                self.frame = CompliantFrame(self.client, frame, self.rate,
+                                            _riding_mass(robot, payload))
+            self.bodies = build_delta(self.client, robot, robot.platform_mass_with(payload),
+                                      mount=(-1, -1) if self.frame is None else self.frame.mount)
         except BaseException:
             self.close()
             raise
@@ -92,11 +107,18 @@ class DeltaSim:
         self._wall_start = None
         self.reset()
 
-    def reset(self, joint_positions=None):
-        """Re-assemble the robot at rest at ``joint_positions`` (default: IK of home)."""
+    def reset(self, joint_positions=None, frame_displacements=None):
+        """
+        Re-assemble the robot at rest at ``joint_positions`` (default: IK of home).
+
+        A compliant frame is put at rest at ``frame_displacements`` (m per mode, default 0).
+        """
         alpha = inverse_kinematics(self.robot, self.robot.home) if joint_positions is None \
             else _vector('joint_positions', joint_positions)
-        assemble(self.client, self.bodies, self.robot, alpha)
+        if self.frame is None and frame_displacements is not None:
+            raise ValueError('frame_displacements need a compliant frame (DeltaSim frame=)')
+        origin = np.zeros(3) if self.frame is None else self.frame.reset(frame_displacements)
+        assemble(self.client, self.bodies, self.robot, alpha, origin)
         self._command(alpha, np.zeros(3))
         self.steps = 0
         self._wall_start = None
@@ -104,6 +126,8 @@ class DeltaSim:
     def set_payload(self, kg):
         """Carry ``kg`` on the platform from now on (masses.payload_max applies)."""
         check_payload(self.robot, kg)
+        if self.frame is not None:
+            self.frame.set_riding_mass(_riding_mass(self.robot, kg))
         mass = self.robot.platform_mass_with(kg)
         inertia = platform_inertia(self.robot, mass)
         pybullet.changeDynamics(self.bodies.platform_id, -1, mass=mass,
@@ -122,6 +146,8 @@ class DeltaSim:
         """
         self._command(_vector('position_command', position_command),
                       _vector('velocity_command', velocity_command))
+        if self.frame is not None:
+            self.frame.push()
         pybullet.stepSimulation(physicsClientId=self.client)
         self.steps += 1
         if self.real_time:
@@ -185,16 +211,23 @@ class DeltaSim:
                           + [*platform[0], *platform[1], *reaction])
         n = len(joints)
         torques = values[2 * n:3 * n]
+        # The base plate is part of the frame: at rest, reaction + its weight + the
+        # robot's push = 0.  Its CoM is at O, so its weight has no moment about O.
+        force = -values[3 * n + 7:3 * n + 10] - self.bodies.base_mass * GRAVITY
+        moment, displacement = -values[3 * n + 10:], np.zeros(0)
+        if self.frame is not None:
+            # On a compliant frame the base accelerates with it, and the constraint's
+            # moment is about the base's centre, which has moved off O.
+            displacement, offset, acceleration = self.frame.read()
+            force = force + self.bodies.base_mass * acceleration
+            moment = moment + _cross(offset, force)
         return SimStep(
             time=self.time, joint_positions=values[:n], joint_velocities=values[n:2 * n],
             joint_torques=torques,
             saturated=np.abs(torques) >= self.robot.torque_max * (1.0 - SATURATION_MARGIN),
             platform_position=values[3 * n:3 * n + 3],
             platform_orientation=values[3 * n + 3:3 * n + 7],
-            # The base plate is part of the frame: at rest, reaction + its weight + the
-            # robot's push = 0.  Its CoM is at O, so its weight has no moment about O.
-            base_force=-values[3 * n + 7:3 * n + 10] - self.bodies.base_mass * GRAVITY,
-            base_moment=-values[3 * n + 10:])
+            base_force=force, base_moment=moment, frame_displacement=displacement)
 
     def _pace(self):
         now = wall_clock.perf_counter()
@@ -203,6 +236,11 @@ class DeltaSim:
         delay = self._wall_start + self.time - now
         if delay > 0.0:
             wall_clock.sleep(delay)
+
+
+def _riding_mass(robot, payload):
+    """Mass that rides on a compliant frame, kg: the base, the links, the platform, payload."""
+    return base_mass(robot) + link_inertia(robot, robot.platform_mass_with(payload))[0].sum()
 
 
 def _vector(name, values):
