@@ -7,12 +7,15 @@ mode integrated by solve_ivp, driven by the shaking force measured on the pinned
 """
 
 from dataclasses import dataclass
+import json
 
 from delta_balance import load_robot
+from delta_balance.cli import main
+from delta_balance.commands import compare as compare_command
 from delta_balance.kinematics import inverse_kinematics
 from delta_balance.paper import BALANCED, BASELINE, PAPER_MOVE
 from delta_balance.planner import plan_move
-from delta_balance.robot import GRAVITY, RobotDescriptionError
+from delta_balance.robot import GRAVITY, Robot, RobotDescriptionError
 from delta_balance.sim import DeltaSim, simulate
 import numpy as np
 import pytest
@@ -197,3 +200,27 @@ def test_directions_that_are_not_orthogonal_and_misplaced_displacements_are_refu
     with DeltaSim(ROBOT, frame=MODES) as sim:  # a plain sequence of modes will do
         with pytest.raises(ValueError, match='3 finite numbers'):
             sim.reset(frame_displacements=[1e-4, 0.0])
+
+
+@dataclass(frozen=True)
+class FramedRobot(Robot):
+    """The paper robot with a frame, as the description will give it."""
+
+    frame: Frame = None
+
+
+def test_compare_sim_frame_adds_the_compliant_figures(capfd, monkeypatch):
+    robot = FramedRobot(**{name: getattr(ROBOT, name) for name in Robot.__dataclass_fields__},
+                        frame=FRAME)
+    monkeypatch.setattr(compare_command, 'load_robot', lambda path: robot)
+    assert main(['compare', '--frame', '--payload', '0', '--json']) == 0
+    rows = json.loads(capfd.readouterr().out)
+    assert len(rows) == 2
+    for row in rows:
+        assert 1e-5 < row['sim_frame_residual_amplitude'] < 1e-3
+        assert 1e-5 < row['sim_platform_residual'] < 2e-3
+        assert row['sim_frame_peak_force'] > row['sim_peak_force']
+    monkeypatch.setattr(compare_command, 'load_robot', lambda path: ROBOT)
+    with pytest.raises(SystemExit):
+        main(['compare', '--frame', '--payload', '0'])
+    assert 'has no frame section' in capfd.readouterr().err

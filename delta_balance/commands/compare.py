@@ -5,12 +5,14 @@ Prints each profile's predicted peak shaking force and moment, the reductions, a
 lower bound 4 M |dS| / T^2 that no rest-to-rest law can beat.  With --sim, every case is
 also run in the PyBullet simulator (0 and 4 kg, both profiles, and the balanced profile
 planned for 0 kg while carrying 4 kg) and the measured peaks stand beside the model's.
+With --frame, every case is run again with the robot hanging from the description's
+compliant frame: the residual vibration it leaves and the peak force on that frame.
 """
 
 import json
 
 from delta_balance.paper import compare_profiles, PAPER_MOVE, PAPER_PAYLOADS, summary
-from delta_balance.robot import load_robot
+from delta_balance.robot import load_robot, RobotDescriptionError
 
 # (title, key, width, format) of each column of the --sim table
 SIM_COLUMNS = (('profile', 'profile', 17, ''), ('kg', 'payload', 4, '.0f'),
@@ -25,6 +27,10 @@ SIM_COLUMNS = (('profile', 'profile', 17, ''), ('kg', 'payload', 4, '.0f'),
                ('Newton', 'newton_force_error', 6, '.2%'),
                ('vs model', 'model_force_error', 8, '.1%'),
                ('saturated', 'saturated_steps', 9, 'd'))
+# the columns --frame adds: the compliant run's worst mode residual, platform residual, force
+FRAME_COLUMNS = (('frame res. m', 'sim_frame_residual_amplitude', 12, '.3e'),
+                 ('platform res. m', 'sim_platform_residual', 15, '.3e'),
+                 ('frame F N', 'sim_frame_peak_force', 9, '.1f'))
 
 
 def add_arguments(parser):
@@ -39,13 +45,16 @@ def add_arguments(parser):
                         help='planning and simulation rate, Hz (default 1000)')
     parser.add_argument('--plot', metavar='FILE',
                         help='write the shaking force and moment against time (implies --sim)')
+    parser.add_argument('--frame', action='store_true',
+                        help="also run every case on the description's compliant frame "
+                             '(implies --sim)')
     parser.add_argument('--json', action='store_true', help='print JSON (with --sim: a list '
                         'of one object per case)')
 
 
 def run(args):
     robot = load_robot(args.robot)
-    if args.sim or args.plot:
+    if args.sim or args.plot or args.frame:
         return run_simulated(robot, args)
     payload = 0.0 if args.payload is None else args.payload
     comparison = compare_profiles(robot, PAPER_MOVE, payload=payload, rate=args.rate)
@@ -77,7 +86,10 @@ def run_simulated(robot, args):
     from delta_balance.sim.compare import case_table, plot_shaking, simulate_paper_cases
 
     payloads = PAPER_PAYLOADS if args.payload is None else (args.payload,)
-    cases = simulate_paper_cases(robot, payloads=payloads, rate=args.rate)
+    frame = getattr(robot, 'frame', None) if args.frame else None
+    if args.frame and frame is None:
+        raise RobotDescriptionError(f'{robot.source} has no frame section, which --frame needs')
+    cases = simulate_paper_cases(robot, payloads=payloads, rate=args.rate, frame=frame)
     rows = case_table(cases)
     if args.plot:
         plot_shaking(cases, args.plot)
@@ -86,11 +98,12 @@ def run_simulated(robot, args):
         return
     print(f'Paper move {PAPER_MOVE.start} -> {PAPER_MOVE.goal} m in {PAPER_MOVE.duration} s, '
           f'robot {robot.name}: point-mass model and PyBullet at {args.rate:g} Hz')
+    columns = SIM_COLUMNS + (FRAME_COLUMNS if args.frame else ())
     print('  ' + ' '.join(f'{title:{"<" if not style else ">"}{width}s}'
-                          for title, _, width, style in SIM_COLUMNS))
+                          for title, _, width, style in columns))
     for row in rows:
         cells = []
-        for _, key, width, style in SIM_COLUMNS:
+        for _, key, width, style in columns:
             value = row[key] * 1e3 if key == 'max_joint_tracking_error' else row[key]
             text = '-' if value is None else format(value, style)
             cells.append(f'{text:{"<" if not style else ">"}{width}s}')

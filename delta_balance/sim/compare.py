@@ -4,7 +4,8 @@ The paper's cases measured in the simulator against the point-mass model, and th
 Each case plans the paper's move with one profile for one payload, runs it on the simulated
 robot carrying a payload (the planned one, or another to see what planning with the wrong
 payload costs) and sets the measured shaking wrench beside the model's prediction for the
-motion that was actually executed (the planned joint motion with the carried masses).
+motion that was actually executed (the planned joint motion with the carried masses).  With
+a compliant frame, each case is also run with the robot hanging from the frame's modes.
 """
 
 from dataclasses import dataclass
@@ -27,7 +28,7 @@ class SimCase:
     One simulated move: the plan, the model's prediction and the measurement.
 
     ``model`` is the point-mass dynamics of the planned motion with the carried masses,
-    ``moving_mass`` their total M.
+    ``moving_mass`` their total M; ``compliant`` the same move on a compliant frame, or None.
     """
 
     profile: str
@@ -37,6 +38,7 @@ class SimCase:
     plan: Plan
     model: PointMassDynamics
     result: SimResult
+    compliant: SimResult = None
 
     @property
     def force_lower_bound(self):
@@ -50,7 +52,7 @@ class SimCase:
         result, model = self.result, self.model
         model_force = _on_times(self.plan.t, model.shaking_force, result.t)
         model_peak_force = peak_magnitude(model.shaking_force)
-        return {
+        figures = {
             'profile': self.profile,
             'payload': self.payload,
             'planned_payload': self.planned_payload,
@@ -75,14 +77,20 @@ class SimCase:
             'saturated_steps': result.saturated_steps,
             'peak_joint_torque': np.abs(result.joint_torques).max(axis=0).tolist(),
         }
+        if self.compliant is not None:
+            figures.update(sim_frame_residual_amplitude=self.compliant.frame.residual_amplitude,
+                           sim_platform_residual=self.compliant.frame.platform_residual,
+                           sim_frame_peak_force=self.compliant.peak_shaking_force)
+        return figures
 
 
-def simulate_paper_cases(robot, payloads=PAPER_PAYLOADS, rate=1000.0, move=PAPER_MOVE):
+def simulate_paper_cases(robot, payloads=PAPER_PAYLOADS, rate=1000.0, move=PAPER_MOVE,
+                         frame=None):
     """
     Simulate the paper's cases at ``rate``; plans are sampled at the same rate.
 
     Both profiles for every payload, then the balanced profile planned for 0 kg while
-    carrying each non-zero payload.
+    carrying each non-zero payload; each also on the compliant ``frame`` if one is given.
     """
     runs = [(profile, payload, payload) for payload in payloads
             for profile in (BALANCED, BASELINE)]
@@ -90,11 +98,11 @@ def simulate_paper_cases(robot, payloads=PAPER_PAYLOADS, rate=1000.0, move=PAPER
              if payload != WRONG_PLANNED_PAYLOAD]
     return [simulate_case(robot, plan_move(robot, move.start, move.goal, move.duration,
                                            payload=planned, profile=profile, rate=rate),
-                          payload, rate)
+                          payload, rate, frame)
             for profile, planned, payload in runs]
 
 
-def simulate_case(robot, plan, payload, rate=1000.0):
+def simulate_case(robot, plan, payload, rate=1000.0, frame=None):
     """Simulate ``plan`` carrying ``payload`` and predict the same motion with the model."""
     masses = PointMasses.of(robot, payload)
     motion = LinkMotion(plan.platform_positions, plan.platform_velocities,
@@ -105,7 +113,9 @@ def simulate_case(robot, plan, payload, rate=1000.0):
                                              plan.joint_positions))
     return SimCase(profile=plan.profile, payload=float(payload),
                    planned_payload=plan.payload, moving_mass=masses.total, plan=plan, model=model,
-                   result=simulate(robot, plan, payload=payload, rate=rate))
+                   result=simulate(robot, plan, payload=payload, rate=rate),
+                   compliant=None if frame is None else simulate(robot, plan, payload=payload,
+                                                                 rate=rate, frame=frame))
 
 
 def case_table(cases):
