@@ -72,8 +72,8 @@ def point_mass_dynamics(robot, masses, motion, legs):
     com_velocity = (masses.elbow * sum_legs(elbow_velocity)
                     + masses.at_platform * velocity) / total
     com_accel = (masses.elbow * sum_legs(elbow_accel) + masses.at_platform * accel) / total
-    moment = -(masses.elbow * sum_legs(_cross(legs.elbows, elbow_accel))
-               + _cross(platform_moment_arm, accel))
+    moment = -(masses.elbow * sum_legs(cross(legs.elbows, elbow_accel))
+               + cross(platform_moment_arm, accel))
     platform_load = masses.at_platform * (accel - GRAVITY)
     torques = (masses.elbow * dot(legs.elbow_rate, elbow_accel - GRAVITY)
                + np.linalg.solve(np.swapaxes(joint_jacobian(legs), -1, -2),
@@ -88,7 +88,7 @@ def static_wrench(robot, masses, com):
     The shares of link mass left at the base joints A_i weigh on the base too.
     """
     fixed = masses.base_joint * robot.base_radius * robot.leg_directions.sum(axis=0)
-    moment = _cross(masses.total * np.asarray(com, dtype=float) + fixed, GRAVITY)
+    moment = cross(masses.total * np.asarray(com, dtype=float) + fixed, GRAVITY)
     return np.broadcast_to(masses.weight * GRAVITY, moment.shape), moment
 
 
@@ -103,7 +103,7 @@ def peak_magnitude(vectors):
     return float(np.linalg.norm(vectors, axis=1).max())
 
 
-def _cross(first, second):
+def cross(first, second):
     """np.cross for (..., 3) arrays without its axis bookkeeping, a third of its cost here."""
     x1, y1, z1 = first[..., 0], first[..., 1], first[..., 2]
     x2, y2, z2 = second[..., 0], second[..., 1], second[..., 2]
