@@ -7,6 +7,7 @@ does not run in real time, which makes the moves quick; every wait is on a condi
 """
 
 import math
+import time
 
 from delta_balance import protocol
 from delta_balance.model.description import GRAVITY
@@ -21,7 +22,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from ros_helpers import hold_message, trajectory_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -281,6 +282,36 @@ def test_publishes_the_wrench_at_the_rate_in_sim_time(make_probe, robot, real_ti
     np.testing.assert_allclose(force, np.broadcast_to(weight, force.shape),
                                atol=0.01 * np.linalg.norm(weight))
     assert bool(clock) != real_time
+
+
+def test_a_default_and_a_sensor_data_subscriber_both_get_every_state(make_probe):
+    # The line everyone writes first, depth 10, and the sensor-data profile: both must match
+    # the sim's reliable 1 kHz streams.  Taken in batches, so the executor keeps up.
+    probe = make_probe(real_time=True, rate=1000.0)
+    readers = [probe.node.create_subscription(message_type, topic, lambda _: None, qos,
+                                              callback_group=support.ReadOnDemand())
+               for message_type, topic in ((WrenchStamped, protocol.BASE_WRENCH),
+                                           (JointState, protocol.JOINT_STATES))
+               for qos in (10, qos_profile_sensor_data)]
+    stamps = [[] for _ in readers]
+
+    def take():
+        for reader, received in zip(readers, stamps):
+            received += [message.header.stamp.sec * NANOSECONDS + message.header.stamp.nanosec
+                         for message, _ in support.take_all(reader)]
+        return all(len(received) > 1500 for received in stamps)
+
+    probe.spin_until(lambda: all(reader.get_publisher_count() for reader in readers),
+                     'the streams to match')
+    deadline = time.monotonic() + TIMEOUT
+    while not take():  # every 1 ms at most: a depth-5 reader keeps what came meanwhile
+        assert time.monotonic() < deadline, 'timed out waiting for 1.5 s of every stream'
+        probe.executor.spin_once(timeout_sec=0.001)
+    for received in stamps:  # at 1 kHz; what a shallow reader loses while the test is busy
+        steps = np.diff(received[10:])  # varies with the machine's load, not with the sim
+        assert np.all(steps > 0) and np.median(steps) == 1_000_000  # ns: one step
+        assert len(steps) >= 0.8 * (received[-1] - received[10]) / 1_000_000, [
+            (len(r), (r[-1] - r[10]) // 1_000_000) for r in stamps]
 
 
 def test_carries_the_payload_it_is_told(make_probe, robot):
