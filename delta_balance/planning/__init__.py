@@ -1,0 +1,1 @@
+"""Planning: time laws, the planner and sampled trajectories."""
