@@ -7,6 +7,7 @@ from delta_balance.paper import PAPER_MOVE
 from delta_balance.planner import sample_times
 from delta_balance.planning.shaped import (band_amplitudes, DURATION_TOLERANCE,
                                            residual_weights, shaped_law)
+from delta_balance.planning.shaped_plots import plot_tradeoff, tradeoff
 from delta_balance.time_laws import TIME_LAWS
 import numpy as np
 import pytest
@@ -242,3 +243,15 @@ def test_the_law_drives_the_planner_on_the_com_line(move, monkeypatch):
         / PAPER_MOVE.duration ** 2
     assert plan.peak_shaking_force == pytest.approx(expected, rel=1e-9)
     assert plan.max_com_path_deviation < 1e-9
+
+
+def test_the_tradeoff_falls_to_the_bangbang_once_it_is_tolerated(tmp_path):
+    tolerances = np.array([20e-6, 100e-6, 600e-6])  # the last above the bang-bang's residual
+    curve = tradeoff(load_robot(), tolerances=tolerances)
+    assert np.all(np.diff(curve['peak_force']) <= 0)  # a looser tolerance never costs force
+    residual, force = curve['bangbang']
+    assert residual < tolerances[-1]
+    assert curve['peak_force'][-1] == pytest.approx(force, rel=1e-3)
+    assert curve['quintic'][1] > curve['peak_force'][0]
+    plot_tradeoff([curve], tmp_path / 'tradeoff.png')
+    assert (tmp_path / 'tradeoff.png').stat().st_size > 0

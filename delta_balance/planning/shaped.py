@@ -27,7 +27,7 @@ BAND_DENSITY = 3.0
 CHECK_FREQUENCIES = 61
 """Size of the fine grid over which every band's worst residual is checked."""
 HIGHS_OPTIONS = {'presolve': False}
-"""Presolve finds nothing to remove in these dense rows and costs a third of the time."""
+"""Presolve finds nothing to remove in these dense rows; skipping it saves its time."""
 MAX_CUTS = 8
 """Rounds that add a band's worst fine-grid frequency to the LP when it breaks the tolerance."""
 CHECK_SLACK = 1e-6
@@ -138,6 +138,11 @@ def shaped_law(duration, rate, moving_mass, displacement, modes, frequency_uncer
     return _solve(move)
 
 
+def clear_cache():
+    """Forget every cached law (a benchmark's uncached timing)."""
+    _solve.cache_clear()
+
+
 def residual_weights(t, frequencies, damping):
     """
     Complex weights W (F, N) of a mode's residual: z = W @ g, |z| its free amplitude after t[-1].
@@ -173,9 +178,11 @@ def band_amplitudes(t, frame_force, modes, frequency_uncertainty, count=CHECK_FR
     """
     frame_force = np.asarray(frame_force, dtype=float)
     bands = np.array([_band(mode.frequency, frequency_uncertainty, count) for mode in modes])
+    # einsum, not @: OpenBLAS's threaded complex product stalls next to HiGHS's worker thread
     amplitudes = np.array([
-        np.abs(residual_weights(t, band, mode.damping)
-               @ (frame_force @ np.asarray(mode.direction, dtype=float) / mode.modal_mass))
+        np.abs(np.einsum('fn,n->f', residual_weights(t, band, mode.damping),
+                         frame_force @ np.asarray(mode.direction, dtype=float)
+                         / mode.modal_mass))
         for mode, band in zip(modes, bands)])
     return bands.reshape(len(modes), count), amplitudes.reshape(len(modes), count)
 
