@@ -10,11 +10,11 @@ import statistics
 import time
 
 from delta_balance import load_robot, plan_move
-from delta_balance.paper import PAPER_MOVE, PAPER_PAYLOADS
+from delta_balance.planning.paper import PAPER_MOVE, PAPER_PAYLOADS
 from delta_balance.planning.shaped import clear_cache, shaped_law
 from delta_balance.planning.shaped_plots import (EXAMPLE_MODES, EXAMPLE_TOLERANCE,
                                                  EXAMPLE_UNCERTAINTY)
-from delta_balance.time_laws import TIME_LAWS
+from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
 from scipy.integrate import solve_ivp
 

@@ -3,12 +3,12 @@
 from dataclasses import dataclass
 
 from delta_balance import load_robot, plan_move, PlanningError, RobotDescriptionError
-from delta_balance.paper import PAPER_MOVE
-from delta_balance.planner import sample_times
-from delta_balance.planning.shaped import (band_amplitudes, DURATION_TOLERANCE,
-                                           residual_weights, shaped_law)
+from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.planner import sample_times
+from delta_balance.planning.shaped import (band_amplitudes, DURATION_TOLERANCE, residual_weights,
+                                           shaped_law)
 from delta_balance.planning.shaped_plots import plot_tradeoff, tradeoff
-from delta_balance.time_laws import TIME_LAWS
+from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp

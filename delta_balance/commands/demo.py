@@ -140,17 +140,29 @@ class NodeProcesses:
         self.config = config_directory()
         self.processes = {}
 
-    def start(self, name, parameters=()):
+    def start(self, name, parameters=(), namespace=None):
+        """
+        Start executable ``name`` with its parameter file and ``-p`` ``parameters``.
+
+        In ``namespace`` (default /delta) it is known as ``<namespace>/<name>`` here.
+        """
         params_file = self.config / f'{name}.yaml'
         if not params_file.is_file():
             raise FileNotFoundError(f'{params_file}: no parameter file for {name}')
         command = [executable(name), '--ros-args', '--params-file', str(params_file)]
         for parameter in parameters:
             command += ['-p', parameter]
-        with open(self.logs / f'{name}.log', 'wb') as log:
-            self.processes[name] = subprocess.Popen(
+        key = name
+        if namespace is not None:
+            command += ['-r', f'__ns:=/{namespace.strip("/")}']
+            key = f'{namespace.strip("/")}/{name}'
+        with open(self._log(key), 'wb') as log:
+            self.processes[key] = subprocess.Popen(
                 command, env=self.environment, stdin=subprocess.DEVNULL, stdout=log,
                 stderr=subprocess.STDOUT, process_group=0, preexec_fn=_die_with_parent)
+
+    def _log(self, key):
+        return self.logs / f'{key.replace("/", "_")}.log'
 
     def stop(self, name):
         """SIGINT, then SIGKILL after STOP_TIMEOUT; the exit status, told if not 0."""
@@ -164,7 +176,7 @@ class NodeProcesses:
                 process.wait()
         if process.returncode != 0:
             print(f'demo: {name} exited with status {process.returncode} (see '
-                  f'{self.logs / (name + ".log")})', file=sys.stderr)
+                  f'{self._log(name)})', file=sys.stderr)
         return process.returncode
 
     def stop_all(self):
@@ -176,7 +188,7 @@ class NodeProcesses:
         """Raise :class:`CellError` if a node has exited: no answer will come from it."""
         for name, process in self.processes.items():
             if process.poll() is not None:
-                log = self.logs / f'{name}.log'
+                log = self._log(name)
                 tail = log.read_text(encoding='utf-8', errors='replace').splitlines()[-5:]
                 raise CellError(f'{name} exited with status {process.returncode}; the end of '
                                 f'{log}:\n    ' + '\n    '.join(tail))

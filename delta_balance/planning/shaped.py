@@ -13,9 +13,9 @@ import functools
 import math
 import numbers
 
-from delta_balance.planner import PlanningError, sample_times
-from delta_balance.robot import RobotDescriptionError
-from delta_balance.time_laws import BangBang
+from delta_balance.model.description import RobotDescriptionError
+from delta_balance.planning.planner import PlanningError, sample_times
+from delta_balance.planning.time_laws import BangBang
 import numpy as np
 from scipy.interpolate import PPoly
 from scipy.optimize import linprog
@@ -45,7 +45,7 @@ class ShapedLaw:
     """
     A rest-to-rest law whose sigma'' is linear between the plan's sample nodes tau_k.
 
-    The interface of :mod:`delta_balance.time_laws` (``name``, ``peak_acceleration``,
+    The interface of :mod:`delta_balance.planning.time_laws` (``name``, ``peak_acceleration``,
     ``evaluate``), exact at the nodes.  ``lp_peak`` is the LP's optimum and ``band_residuals``
     the worst residual amplitude (m) over each mode's band on a fine grid.
     """

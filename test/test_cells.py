@@ -1,0 +1,111 @@
+"""
+Two complete cells side by side in one ROS domain, and a client that starts with its nodes.
+
+Both run the real executables as processes.  A namespace keeps a cell's topics apart: a goal
+to one moves only that one, and each monitor records only its own cell.  The start-up client
+is the README's controller snippet, run as it is printed there.
+"""
+
+import os
+from pathlib import Path
+import re
+import subprocess
+import sys
+
+from delta_balance.analysis.bags import read_bag
+from delta_balance.cell import CellMove, paper_scenario
+from delta_balance.commands.demo import NodeProcesses, NODES
+from delta_balance.nodes.cell_controller import CellController
+from delta_balance.planning.paper import BALANCED, PAPER_MOVE
+import pytest
+import rclpy
+from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import JointState
+
+REPO = Path(__file__).resolve().parent.parent
+CELLS = ('cell_a', 'cell_b')
+STARTUP_RUNS = 20
+CLIENT_TIMEOUT = 120.0  # s for the README client to see its first move measured
+
+
+@pytest.fixture
+def two_cells(ros_env, tmp_path):
+    """Both cells' nodes as processes, each monitor recording to tmp_path/<cell>."""
+    nodes = NodeProcesses(ros_env, tmp_path)
+    try:
+        for cell in CELLS:
+            for name in NODES:
+                nodes.start(name, [f'bag_path:={tmp_path / cell}'] if name == 'monitor_node'
+                            else [], namespace=cell)
+        yield nodes
+    finally:
+        nodes.stop_all()
+
+
+def controller_in(cell, nodes):
+    context = rclpy.Context()
+    rclpy.init(context=context, args=['--ros-args', '-r', f'__ns:=/{cell}'])
+    return CellController(context=context, watch=nodes.check_running)
+
+
+def test_a_goal_to_one_cell_moves_only_that_cell_and_each_monitor_records_its_own(
+        two_cells, tmp_path):
+    cell_a = controller_in('cell_a', two_cells)
+    other = cell_a.create_subscription(JointState, '/cell_b/joint_states', lambda _: None, 10)
+    try:
+        home = paper_scenario()[0]
+        move = CellMove(BALANCED, 0.0, PAPER_MOVE.goal, PAPER_MOVE.duration, 'out')
+        results = cell_a.play([home, move])
+        assert results[-1].peak_force == pytest.approx(results[-1].predicted_peak_force,
+                                                       rel=0.01)
+        assert other.get_publisher_count() == 1  # cell_b's sim is up, on its own topics
+        statuses = [status for status in cell_a.statuses['sim/status']]
+        assert statuses and all(array.status[0].name == 'delta_balance/sim'
+                                for array in statuses)
+    finally:
+        cell_a.destroy_node()
+        cell_a.context.try_shutdown()
+    for cell in CELLS:
+        assert two_cells.stop(f'{cell}/monitor_node') == 0
+    bags = {cell: read_bag(tmp_path / cell, ('joint_1', 'joint_2', 'joint_3'))
+            for cell in CELLS}
+    for cell, contents in bags.items():
+        assert contents.counts and all(topic.startswith(f'/{cell}/') or topic == '/clock'
+                                       for topic in contents.counts), contents.counts
+    executed = {cell: [status.message for status in contents.statuses
+                       if status.message in ('executing', 'done')]
+                for cell, contents in bags.items()}
+    assert executed['cell_a'] == ['executing', 'done'] * 2  # homing and the move
+    assert executed['cell_b'] == []
+    positions = bags['cell_b'].joints.positions
+    assert positions.max(axis=0) - positions.min(axis=0) == pytest.approx([0, 0, 0], abs=1e-9)
+    with Reader(tmp_path / 'cell_b') as reader:
+        assert '/cell_b/goal' not in {connection.topic for connection in reader.connections
+                                      if connection.msgcount}
+
+
+def readme_client():
+    """The README's cell-controller snippet: the first python block after its intro."""
+    readme = (REPO / 'README.md').read_text(encoding='utf-8')
+    start = readme.index('A cell controller (a PLC bridge, a script) talks to the suite')
+    return re.search(r'```python\n(.*?)```', readme[start:], re.S).group(1)
+
+
+@pytest.mark.parametrize('run', range(STARTUP_RUNS))
+def test_a_client_that_starts_with_the_nodes_measures_its_first_move(run, ros_env, tmp_path):
+    client = subprocess.Popen([sys.executable, '-c', readme_client()], env=ros_env,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              cwd=tmp_path)
+    nodes = NodeProcesses(dict(os.environ, **ros_env), tmp_path)
+    try:
+        for name in NODES:
+            nodes.start(name, [f'bag_path:={tmp_path / "bag"}'] if name == 'monitor_node'
+                        else [])
+        output, _ = client.communicate(timeout=CLIENT_TIMEOUT)
+    finally:
+        client.kill()
+        nodes.stop_all()
+    assert client.returncode == 0, output
+    assert 'planned 4.0 kg' in output, output
+    metrics = re.search(r"^\{'trajectory_id'.*\}$", output, re.M)
+    assert metrics is not None and "'interrupted': 'false'" in metrics.group(0), output
