@@ -59,7 +59,7 @@ def test_a_goal_to_one_cell_moves_only_that_cell_and_each_monitor_records_its_ow
         assert results[-1].peak_force == pytest.approx(results[-1].predicted_peak_force,
                                                        rel=0.01)
         assert other.get_publisher_count() == 1  # cell_b's sim is up, on its own topics
-        statuses = [status for status in cell_a.statuses['sim/status']]
+        statuses = cell_a.statuses['sim/status']
         assert statuses and all(array.status[0].name == 'delta_balance/sim'
                                 for array in statuses)
     finally:
@@ -85,7 +85,7 @@ def test_a_goal_to_one_cell_moves_only_that_cell_and_each_monitor_records_its_ow
 
 
 def readme_client():
-    """The README's cell-controller snippet: the first python block after its intro."""
+    """Return the README's cell-controller snippet: the python block after its intro."""
     readme = (REPO / 'README.md').read_text(encoding='utf-8')
     start = readme.index('A cell controller (a PLC bridge, a script) talks to the suite')
     return re.search(r'```python\n(.*?)```', readme[start:], re.S).group(1)
