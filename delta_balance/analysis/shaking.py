@@ -9,15 +9,11 @@ What the force plate reads is the robot's weight plus the shaking wrench (dynami
 
     F = W g + F_sh,        M_O = (M S + m_A sum A_i) x g + M_sh .
 
-The weight's force does not depend on the configuration: a tare at rest removes it.  Its
-moment about O does: when the CoM S moves by dS, it changes by M dS x g, which for the
-paper's move (M = 25.5 kg, dS = 0.24 m, 0.23 m of it horizontal) is 57 N m, 3 % of the
-peak shaking moment, without any acceleration.  So the shaking moment is the measured
-moment minus the static moment of the current configuration, ``dynamics.static_wrench(
-robot, masses, centre_of_mass(forward_kinematics(q)))``, minus a constant offset: what
-that model misses at rest (a frame mount, a mass the description lacks), measured in the
-rest window before each move.  The force gets the same treatment, its model being the
-constant weight.
+The weight's force does not depend on the configuration; its moment about O does (by
+M dS x g as the CoM moves).  So the shaking wrench is the measured one minus the static
+wrench of the current configuration, ``dynamics.static_wrench(robot, masses,
+centre_of_mass(forward_kinematics(q)))``, minus a constant tare: what that model misses at
+rest (a frame mount, a mass the description lacks), measured before each move.
 """
 
 from dataclasses import dataclass

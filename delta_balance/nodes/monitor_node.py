@@ -9,15 +9,9 @@ have reached a move's end, its tared figures go to /delta/monitor/metrics, level
 it was interrupted.  The bag is closed, and readable, when the node stops (SIGINT or
 SIGTERM included), with every message DDS had delivered by then.
 
-An existing bag path is never overwritten: a numbered free name is taken.  A bag that
-cannot be created or written (read-only or full disk) is an ERROR log and an ERROR
-``not recording`` status on monitor/status; the node keeps measuring moves and publishing
-their metrics, and tries a new bag (a free name again) every RETRY_PERIOD s until one
-works, then says ``recording`` with the count of messages that went unrecorded.
-
-The 1 kHz streams (wrench, joint states, clock) are not one executor wake-up per message,
-which costs rclpy about 0.4 ms each: a timer takes them in batches every 20 ms, and so
-does each status before it is handled, so that the samples received before it come first.
+An existing bag path is never overwritten; a bag that cannot be written is reported on
+monitor/status and retried (README, "What the monitor refuses").  The 1 kHz streams are
+taken in batches by a timer, not one executor wake-up per message.
 """
 
 import json

@@ -32,8 +32,8 @@ class ReadOnDemand(CallbackGroup):
     """
     Keep subscriptions out of every executor: :func:`take_all` reads them when needed.
 
-    A Python executor costs about 0.4 ms per wake-up here.  A node that needs only the
-    latest joint state, or that can take a 1 kHz stream in batches, saves most of a core.
+    A node that needs only the latest joint state, or that can take a 1 kHz stream in
+    batches, saves the executor's wake-up per message (see the README's node notes).
     """
 
     def can_execute(self, entity):

@@ -2,15 +2,12 @@
 DeltaSim: the simulated Delta robot on a force plate, stepped one servo period at a time.
 
 The base is pinned to the world by a fixed constraint at O; its reaction, read after every
-step, is the wrench that the robot puts on its frame (the force plate).  PyBullet's joint
-force/torque sensors are not used for it: they were measured about 2 % off in motion.
-The base frame is the world frame (the base is pinned at the origin, unrotated).  With a
-compliant ``frame`` (:mod:`delta_balance.sim.frame`) the base is fixed to the frame's modes
-instead and moves with them, unrotated; positions stay in the world frame.
-
-The constraints are solved by the Dantzig LCP solver, which solves them exactly: with
-PyBullet's default iterative solver (50 iterations) the weight at rest was 0.3 % off and
-the platform turned by 3 mrad during the paper's move; with Dantzig both vanish.
+step, is the wrench that the robot puts on its frame (the force plate), rather than
+PyBullet's joint force/torque sensors, which are less accurate in motion.  The base frame
+is the world frame.  With a compliant ``frame`` (:mod:`delta_balance.sim.frame`) the base
+is fixed to the frame's modes instead and moves with them, unrotated; positions stay in
+the world frame.  The constraints are solved exactly by the Dantzig LCP solver, where the
+default iterative solver leaves the loops and the weight measurably off.
 """
 
 from dataclasses import dataclass
