@@ -42,3 +42,19 @@ masses:
 mass_split:
   upper_arm_at_elbow: 1.0
   forearm_at_elbow: 0.5
+
+# Optional: the frame the robot hangs from, as damped modes (delta_balance/model/frame.py).
+# Without this section the frame is rigid.  The paper gives no frame; this one is an
+# ASSUMPTION, typical of a welded steel portal frame for a robot of this size: two sway
+# modes of the portal (x, y) and a stiffer vertical one, steel-like 2 % damping.  Frequency
+# and modal mass are those of the frame as installed, robot on it: the modal mass includes
+# everything that rides on the frame.  Mode k: x'' + 2 zeta w x' + w^2 x = (f . d_k) / m_k,
+# f the force the robot puts on the frame, weight excluded (the shaking force).
+frame:
+  frequency_uncertainty: 0.10   # +- fraction around each mode's frequency that planning must cover
+  residual_tolerance: 5.0e-5    # m: the residual amplitude a move may leave on any mode
+  settle_tolerance: 5.0e-5      # m: "settled" means every mode's envelope is below this
+  modes:                        # up to three, mutually orthogonal directions (base frame)
+    - {direction: [1, 0, 0], frequency: 20.0, damping: 0.02, modal_mass: 400.0}
+    - {direction: [0, 1, 0], frequency: 24.0, damping: 0.02, modal_mass: 400.0}
+    - {direction: [0, 0, 1], frequency: 60.0, damping: 0.02, modal_mass: 400.0}

@@ -2,7 +2,8 @@
 The robot description: one YAML file that the planner, the simulator and the monitor share.
 
 The format is documented in ``config/paper_delta.yaml``.  Every key is required and
-no other key is accepted, so that a typo is an error instead of a silently used default.
+no other key is accepted, so that a typo is an error instead of a silently used default;
+the one optional section, ``frame``, is read by :mod:`delta_balance.model.frame`.
 """
 
 from dataclasses import dataclass
@@ -84,6 +85,7 @@ class Robot:
     upper_arm_at_elbow: float
     forearm_at_elbow: float
     source: str = '<built in>'
+    frame: object = None  # model.frame.Frame; None for a rigid frame
 
     @property
     def radius_offset(self):
@@ -141,7 +143,7 @@ def load_robot(path=None):
 
 def robot_from_dict(data, source='<dict>'):
     """Build a Robot from the parsed YAML, naming the key and value of anything wrong."""
-    _check_keys(data, _SCHEMA, '')
+    _check_keys(data, _SCHEMA, '', optional=('frame',))
     geometry, joints, masses, split = (data['geometry'], data['joints'], data['masses'],
                                        data['mass_split'])
 
@@ -188,6 +190,7 @@ def robot_from_dict(data, source='<dict>'):
         upper_arm_at_elbow=share('upper_arm_at_elbow'),
         forearm_at_elbow=share('forearm_at_elbow'),
         source=source,
+        frame=_frame(data),
     )
     if robot.payload_max < 0.0:
         raise RobotDescriptionError(
@@ -221,11 +224,18 @@ def _check_reach(robot):
             f'outside [{robot.position_min}, {robot.position_max}] (joints.position_min/max)')
 
 
-def _check_keys(data, schema, prefix):
+def _frame(data):
+    if 'frame' not in data:
+        return None
+    from delta_balance.model.frame import frame_from_dict  # it imports this module
+    return frame_from_dict(data['frame'])
+
+
+def _check_keys(data, schema, prefix, optional=()):
     if not isinstance(data, dict):
         raise RobotDescriptionError(f'{prefix or "the description"} must be a mapping, '
                                     f'not {data!r}')
-    unknown = sorted(set(data) - set(schema))
+    unknown = sorted(set(data) - set(schema) - set(optional))
     if unknown:
         raise RobotDescriptionError(f'unknown key {prefix}{unknown[0]} = {data[unknown[0]]!r}')
     for key, kind in schema.items():

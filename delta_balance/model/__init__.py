@@ -1,0 +1,1 @@
+"""The robot itself: its description, kinematics, mass model, dynamics and frame."""

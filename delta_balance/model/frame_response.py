@@ -1,0 +1,271 @@
+"""
+Exact response of the frame's modes to a force sampled at possibly uneven times.
+
+The force is taken linear between samples (first-order hold) and each mode is integrated in
+closed form over every interval, so the hold is the only approximation.  The functions take
+plain arrays: a plan's (t, shaking_force) and a measured, tared wrench series alike.  The
+frame starts at rest at t[0]; after t[-1] the force is zero and the modes vibrate freely.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+BAND_SPACING = 0.09  # band frequencies are spaced by at most BAND_SPACING / duration, Hz
+_EVEN_STEPS = 1e-12  # relative spread of the sample steps below which they are one step
+_MAX_GROWTH = 500.0  # largest zeta w (t - t_b) inside one block of the cumulative sum
+_BOTH_SIGNS = np.array([1.0, -1.0])[:, None, None]
+
+
+@dataclass(frozen=True)
+class FrameResponse:
+    """Displacements (m) and velocities (m/s) of K modes at the N sample times ``t``, (N, K)."""
+
+    t: np.ndarray
+    displacements: np.ndarray
+    velocities: np.ndarray
+
+    @property
+    def end_displacements(self):
+        """Displacement of each mode at t[-1], (K,)."""
+        return self.displacements[-1]
+
+    @property
+    def end_velocities(self):
+        """Velocity of each mode at t[-1], (K,)."""
+        return self.velocities[-1]
+
+
+def modal_response(frame, t, force):
+    """Response of every mode of ``frame`` to ``force`` (N, 3) N at times ``t`` (N,) s."""
+    t, force = _series(t, force)
+    omega, damping, mass, directions = _mode_arrays(frame)
+    displacements, velocities = oscillator_response(t, force @ directions.T / mass, omega,
+                                                    damping)
+    return FrameResponse(t, displacements, velocities)
+
+
+def oscillator_response(t, load, omega, damping):
+    r"""
+    Solve x'' + 2 zeta w x' + w^2 x = load from rest at t[0], exactly for a piecewise-linear load.
+
+    ``load`` (N, F) m/s^2 at times ``t`` (N,), ``omega`` w and ``damping`` zeta (F,); returns
+    x and x', each (N, F).  With lambda = -zeta w + i w_d, q = x' - conj(lambda) x obeys
+    q' = lambda q + load, so over an interval of length h, with z = lambda h,
+
+    .. math:: q_{k+1} = e^z q_k + w_k, \quad
+              w_k = h [g_{k+1} \phi_1(z) + (g_k - g_{k+1}) \phi_2(z)],
+              \phi_1 = (e^z - 1) / z, \quad \phi_2 = (e^z (z - 1) + 1) / z^2,
+
+    the exact first-order-hold step; x = Im q / w_d and x' = Re q - zeta w x.
+    """
+    steps, decay = _hold_steps(t, load, _eigenvalue(omega, damping))
+    return _states(_propagate(t, steps, decay, damping * omega), omega, damping)
+
+
+def residual_spectrum(t, load, omega, damping):
+    """
+    Residual amplitude (F,) m that each column of ``load`` (N, F) m/s^2 leaves on its mode.
+
+    The arguments are those of :func:`oscillator_response`; only the end state is formed.
+    """
+    steps, decay = _hold_steps(t, load, _eigenvalue(omega, damping))
+    return residual_amplitude(*_states(_end_state(steps, decay), omega, damping), omega,
+                              damping)
+
+
+def residual_amplitude(displacement, velocity, omega, damping):
+    """
+    Amplitude A = sqrt(x^2 + ((x' + zeta w x) / w_d)^2) of the free vibration from (x, x').
+
+    Arrays broadcast; the free vibration is x(t) = A e^(-zeta w t) sin(w_d t + phi).
+    """
+    damped = omega * np.sqrt(1.0 - damping ** 2)
+    return np.hypot(displacement, (velocity + damping * omega * displacement) / damped)
+
+
+def free_vibration_peak(displacement, velocity, omega, damping):
+    """
+    Largest |x| of the free vibration that starts from (x, x') (arrays broadcast).
+
+    x = A e^(-zeta w t) sin(w_d t + phi) turns where w_d t + phi = arccos(zeta) mod pi, with
+    |x| = A sqrt(1 - zeta^2) e^(-zeta w t) there; the first turn is the largest, unless |x| is
+    falling at the start, when the start itself may be.
+    """
+    root = np.sqrt(1.0 - damping ** 2)
+    damped = omega * root
+    phase = np.arctan2(damped * displacement, velocity + damping * omega * displacement)
+    first_turn = np.mod(np.arccos(damping) - phase, math.pi) / damped
+    turn = residual_amplitude(displacement, velocity, omega, damping) * root * np.exp(
+        -damping * omega * first_turn)
+    return np.maximum(np.abs(displacement), turn)
+
+
+def settling_time(amplitude, omega, damping, tolerance):
+    """
+    Time (s) for the envelope A e^(-zeta w t) to fall below ``tolerance`` for good.
+
+    ln(A / tolerance) / (zeta w); 0 if A <= tolerance; inf if undamped and A > tolerance.
+    """
+    with np.errstate(divide='ignore', invalid='ignore'):
+        time = np.log(np.divide(amplitude, tolerance)) / np.multiply(damping, omega)
+    return np.where(np.less_equal(amplitude, tolerance), 0.0, time)
+
+
+def band_count(frame, mode, duration):
+    """
+    Return how many frequencies (odd, so that f is one of them) sample the band of ``mode``.
+
+    They are spaced by at most BAND_SPACING / duration.  The residual is the magnitude of a
+    transform of a force lasting ``duration`` T, a function of frequency of exponential type
+    pi T: by Bernstein's inequality it keeps cos(pi T df) of its largest value df away from
+    it, so a maximum half a spacing from the nearest sample is missed by at most
+    1 - cos(0.045 pi) = 1 %.
+    """
+    spread = frame.frequency_uncertainty * mode.frequency
+    return 2 * math.ceil(spread * duration / BAND_SPACING) + 1
+
+
+def frame_figures(frame, t, force):
+    """
+    Per-mode and worst figures of the frame under ``force`` (N, 3) N at times ``t`` (N,) s.
+
+    Returns the JSON-ready dict of ``delta-balance plan --json``: ``frame``, one entry per
+    mode (peak displacement during the force, between samples too, and in the free vibration
+    after it; residual amplitude at f and worst over f (1 +- u); settling time after t[-1]),
+    and ``frame_residual_amplitude``, ``frame_worst_residual_amplitude``,
+    ``frame_settling_time``, the worst over modes.  m and s.  The modes and their bands share
+    one pass of FOH steps.
+    """
+    t, force = _series(t, force)
+    omega, damping, mass, directions = _mode_arrays(frame)
+    count = len(omega)
+    bands = [frame.band(mode, band_count(frame, mode, t[-1] - t[0])) for mode in frame.modes]
+    column = np.concatenate([np.arange(count)]
+                            + [np.full(len(band), index) for index, band in enumerate(bands)])
+    every_omega = np.concatenate([omega, 2.0 * math.pi * np.concatenate(bands)])
+    every_damping = damping[column]
+    steps, decay = _hold_steps(t, (force @ directions.T / mass)[:, column],
+                               _eigenvalue(every_omega, every_damping))
+    displacement, velocity = _states(
+        _propagate(t, steps[:, :count], decay[:, :count], damping * omega), omega, damping)
+    residuals = residual_amplitude(*_states(_end_state(steps, decay), every_omega,
+                                            every_damping), every_omega, every_damping)
+    residual = residuals[:count]
+    worst = np.maximum(residual, np.maximum.reduceat(
+        residuals[count:], np.searchsorted(column[count:], np.arange(count))))
+    during = _peak_between_samples(t, displacement, velocity)
+    after = free_vibration_peak(displacement[-1], velocity[-1], omega, damping)
+    settle = settling_time(residual, omega, damping, frame.settle_tolerance)
+    modes = [{
+        'direction': mode.direction.tolist(),
+        'frequency': mode.frequency,
+        'peak_displacement': float(max(during[index], after[index])),
+        'peak_displacement_during': float(during[index]),
+        'peak_displacement_after': float(after[index]),
+        'residual_amplitude': float(residual[index]),
+        'worst_residual_amplitude': float(worst[index]),
+        'settling_time': float(settle[index]),
+    } for index, mode in enumerate(frame.modes)]
+    return {
+        'frame': modes,
+        'frame_residual_amplitude': float(residual.max()),
+        'frame_worst_residual_amplitude': float(worst.max()),
+        'frame_settling_time': float(settle.max()),
+    }
+
+
+def _eigenvalue(omega, damping):
+    """Return lambda = -zeta w + i w_d, the eigenvalue of the mode's free vibration."""
+    return omega * (-damping + 1j * np.sqrt(1.0 - damping ** 2))
+
+
+def _hold_steps(t, load, lam):
+    """Return the FOH steps w_k and the factors e^(lambda h_k) of every interval, (N - 1, F)."""
+    step = t[1:] - t[:-1]
+    if step.max() - step.min() <= _EVEN_STEPS * step[0]:  # evenly spaced: one step's phi
+        step = step[:1]
+    step = step[:, None]
+    z = lam * step
+    expm1 = np.expm1(z)
+    phi2 = (z * expm1 + z - expm1) / z ** 2
+    steps = load[1:] * (step * (expm1 / z - phi2)) + load[:-1] * (step * phi2)
+    return steps, np.broadcast_to(expm1 + 1.0, steps.shape)
+
+
+def _propagate(t, steps, decay, decay_rate):
+    """
+    Sum q_{k+1} = e^z q_k + w_k from q_0 = 0 in closed form: q (N, F).
+
+    q_j = e^{lambda (t_j - t_b)} (q_b + sum_{k<j} w_k e^{-lambda (t_{k+1} - t_b)}), with
+    e^{lambda (t_j - t_b)} the cumulative product of the intervals' e^z, in blocks of time
+    short enough for e^{zeta w (t - t_b)} to stay finite (one block for a move).
+    """
+    q = np.zeros((len(t), steps.shape[1]), dtype=complex)
+    blocks = math.ceil(decay_rate.max() * (t[-1] - t[0]) / _MAX_GROWTH)
+    bounds = (0, len(t) - 1) if blocks <= 1 else np.unique(
+        np.searchsorted(t, np.linspace(t[0], t[-1], blocks + 1)))
+    for first, last in zip(bounds[:-1], bounds[1:]):
+        growth = np.cumprod(decay[first:last], axis=0)  # e^(lambda (t_j - t_first))
+        q[first + 1:last + 1] = growth * (q[first] + np.cumsum(steps[first:last] / growth,
+                                                               axis=0))
+    return q
+
+
+def _end_state(steps, decay):
+    """Return q at t[-1], sum_k w_k e^(lambda (t[-1] - t_{k+1})), (F,): every factor decays."""
+    carry = np.ones(steps.shape, dtype=complex)
+    np.cumprod(decay[:0:-1], axis=0, out=carry[-2::-1])
+    return (steps * carry).sum(axis=0)
+
+
+def _states(q, omega, damping):
+    """Return x = Im q / w_d and x' = Re q - zeta w x from q = x' - conj(lambda) x."""
+    displacement = q.imag / (omega * np.sqrt(1.0 - damping ** 2))
+    return displacement, q.real - damping * omega * displacement
+
+
+def _peak_between_samples(t, displacement, velocity):
+    """
+    Largest |x| (K,) over [t[0], t[-1]], between samples by the cubic Hermite through (x, x').
+
+    The states at the samples are exact, so the cubic's error is O((w h)^4) of the amplitude.
+    On an interval, with s in [0, 1], x = x0 + m0 s + b s^2 + c s^3 turns where
+    m0 + 2 b s + 3 c s^2 = 0.
+    """
+    x0, rise = displacement[:-1], displacement[1:] - displacement[:-1]
+    step = (t[1:] - t[:-1])[:, None]
+    m0 = step * velocity[:-1]
+    both = m0 + step * velocity[1:]
+    b, c = 3.0 * rise - m0 - both, both - 2.0 * rise
+    with np.errstate(divide='ignore', invalid='ignore'):
+        turns = (_BOTH_SIGNS * np.sqrt(b * b - 3.0 * c * m0) - b) / (3.0 * c)  # (2, N-1, K)
+    s = np.minimum(np.maximum(turns, 0.0), 1.0)  # a turn outside the interval: its end; NaN
+    between = np.fmax.reduce(np.abs(x0 + s * (m0 + s * (b + s * c))), axis=(0, 1))
+    return np.fmax(np.abs(displacement).max(axis=0), between)  # ... when there is none
+
+
+def _mode_arrays(frame):
+    """Return w (K,), zeta (K,), modal masses (K,) and unit directions (K, 3) of the modes."""
+    modes = frame.modes
+    return (np.array([mode.omega for mode in modes]),
+            np.array([mode.damping for mode in modes]),
+            np.array([mode.modal_mass for mode in modes]),
+            np.array([mode.direction for mode in modes]))
+
+
+def _series(t, force):
+    """Check a force series: ``t`` (N,) strictly increasing, N >= 2, ``force`` (N, 3), finite."""
+    t, force = np.asarray(t, dtype=float), np.asarray(force, dtype=float)
+    if t.ndim != 1 or len(t) < 2 or force.shape != (len(t), 3):
+        raise ValueError(f'a force series needs t (N,) with N >= 2 and force (N, 3), not '
+                         f'{t.shape} and {force.shape}')
+    if not (np.isfinite(t).all() and np.isfinite(force).all()):
+        raise ValueError('a force series must be finite')
+    rising = t[1:] > t[:-1]
+    if not rising.all():
+        index = int(np.argmin(rising))
+        raise ValueError(f'the times of a force series must increase: t[{index + 1}] = '
+                         f'{t[index + 1]:.9g} s follows t[{index}] = {t[index]:.9g} s')
+    return t, force
