@@ -7,6 +7,7 @@ Geng, Arakelian & Chablat (2020) move the platform of their example robot from
 
 from dataclasses import dataclass
 
+from delta_balance.model.frame_response import frame_figures
 from delta_balance.planner import plan_move
 import numpy as np
 
@@ -46,9 +47,9 @@ def compare_profiles(robot, move=PAPER_MOVE, payload=0.0, profiles=(BALANCED, BA
     }
 
 
-def summary(plan):
-    """Return the scalar figures of a plan, JSON-ready."""
-    return {
+def summary(plan, robot=None):
+    """Return the scalar figures of a plan, JSON-ready; with the frame's if ``robot`` has one."""
+    figures = {
         'profile': plan.profile,
         'payload': plan.payload,
         'duration': plan.duration,
@@ -60,3 +61,6 @@ def summary(plan):
         'max_platform_path_deviation': plan.max_platform_path_deviation,
         'peak_joint_torque': np.round(plan.peak_joint_torque, 6).tolist(),
     }
+    if robot is not None and robot.frame is not None:
+        figures.update(frame_figures(robot.frame, plan.t, plan.shaking_force))
+    return figures

@@ -35,7 +35,7 @@ def run(args):
     robot = load_robot(args.robot)
     plan = plan_move(robot, args.start, args.goal, args.duration, payload=args.payload,
                      profile=args.profile, rate=args.rate)
-    figures = summary(plan)
+    figures = summary(plan, robot)
     figures.update(
         joint_names=list(plan.joint_names),
         alpha_start=plan.joint_positions[0].tolist(),
@@ -59,3 +59,8 @@ def run(args):
         value = figures[key]
         shown = np.round(value, 5).tolist() if isinstance(value, list) else f'{value:.6g}'
         print(f'  {key:29s} {shown} {unit}')
+    if 'frame' in figures:  # the worst mode of the robot's frame
+        for label, key, unit in (('frame residual amplitude', 'frame_residual_amplitude', 'm'),
+                                 ('  worst over the band', 'frame_worst_residual_amplitude', 'm'),
+                                 ('frame settling time', 'frame_settling_time', 's')):
+            print(f'  {label:29s} {figures[key]:.6g} {unit}')

@@ -1,0 +1,1 @@
+"""What a move did: metrics, frame response figures and their plots."""
