@@ -3,7 +3,8 @@ Benchmark: plan_move on the paper's move at 1 kHz against a naive per-sample fso
 
 The naive planner solves S(P) = S(t) sample by sample with scipy.optimize.fsolve (finite-
 difference Jacobian, warm-started from the previous sample) and then takes the same
-analytic chain rule; both produce the same platform path.  Prints medians and their ratio.
+analytic chain rule; both produce the same platform path.  Prints medians and their ratio,
+then the cost of the frame figures (every mode and its band) of the same plan.
 """
 
 import statistics
@@ -11,6 +12,7 @@ import time
 
 from delta_balance import load_robot, plan_move
 from delta_balance.mass_model import centre_of_mass, PointMasses
+from delta_balance.model.frame_response import band_count, frame_figures
 from delta_balance.paper import PAPER_MOVE
 from delta_balance.planner import sample_times
 from delta_balance.time_laws import TIME_LAWS
@@ -63,6 +65,19 @@ def main():
     quintic = median_seconds(lambda: plan_move(robot, move.start, move.goal, move.duration,
                                                profile='platform_quintic'), 300)
     print(f'  platform_quintic (no solve) median {quintic * 1e3:.3f} ms')
+    frame = robot.frame
+
+    def planned_with_figures():
+        planned = vectorised()
+        return frame_figures(frame, planned.t, planned.shaking_force)
+
+    figures = median_seconds(lambda: frame_figures(frame, plan.t, plan.shaking_force), 1000)
+    total = median_seconds(planned_with_figures, 300)
+    bands = [band_count(frame, mode, move.duration) for mode in frame.modes]
+    print(f'frame figures, {len(frame.modes)} modes at {[mode.frequency for mode in frame.modes]}'
+          f' Hz, bands of {bands} frequencies:')
+    print(f'  frame_figures         median {figures * 1e3:8.3f} ms  (goal: well under 0.3 ms)')
+    print(f'  plan_move + figures   median {total * 1e3:8.3f} ms  (goal: <= 1 ms)')
 
 
 if __name__ == '__main__':

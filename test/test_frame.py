@@ -260,6 +260,21 @@ def test_settling_time_and_peak_after_match_a_simulated_free_vibration(plans):
         np.abs(free.y[0]).max(), rel=1e-6)
 
 
+@pytest.mark.parametrize('start', [(1e-3, 0.0), (1e-3, -0.05), (1e-3, 0.3), (-2e-4, 0.4),
+                                   (0.0, -0.1)])
+def test_the_peak_after_is_the_largest_of_the_textbook_free_vibration(start):
+    omega, damping = 2 * math.pi * 15.0, 0.2
+    damped, decay = omega * math.sqrt(1 - damping ** 2), damping * omega
+    t = np.linspace(0.0, 1.0, 400001)
+    x0, v0 = start
+    free = np.exp(-decay * t) * (x0 * np.cos(damped * t)
+                                 + (v0 + decay * x0) / damped * np.sin(damped * t))
+    assert free_vibration_peak(x0, v0, omega, damping) == pytest.approx(np.abs(free).max(),
+                                                                        rel=1e-8)
+    envelope = residual_amplitude(x0, v0, omega, damping) * np.exp(-decay * t)
+    assert (np.abs(free) / envelope).max() == pytest.approx(1.0, abs=1e-6)  # touches, never over
+
+
 def test_settling_time_edge_cases():
     assert settling_time(1e-5, 100.0, 0.02, 5e-5) == 0.0
     assert settling_time(1e-4, 100.0, 0.0, 5e-5) == math.inf

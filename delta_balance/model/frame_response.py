@@ -120,8 +120,8 @@ def band_count(frame, mode, duration):
     They are spaced by at most BAND_SPACING / duration.  The residual is the magnitude of a
     transform of a force lasting ``duration`` T, a function of frequency of exponential type
     pi T: by Bernstein's inequality it keeps cos(pi T df) of its largest value df away from
-    it, so a maximum half a spacing from the nearest sample is missed by at most
-    1 - cos(0.045 pi) = 1 %.
+    it (exactly so undamped), so a maximum half a spacing from the nearest sample is missed
+    by at most 1 - cos(0.045 pi) = 1 %.
     """
     spread = frame.frequency_uncertainty * mode.frequency
     return 2 * math.ceil(spread * duration / BAND_SPACING) + 1
@@ -135,26 +135,24 @@ def frame_figures(frame, t, force):
     mode (peak displacement during the force, between samples too, and in the free vibration
     after it; residual amplitude at f and worst over f (1 +- u); settling time after t[-1]),
     and ``frame_residual_amplitude``, ``frame_worst_residual_amplitude``,
-    ``frame_settling_time``, the worst over modes.  m and s.  The modes and their bands share
-    one pass of FOH steps.
+    ``frame_settling_time``, the worst over modes.  m and s.  The bands share one pass of FOH
+    steps, and each mode's full response is that of the middle of its band.
     """
     t, force = _series(t, force)
     omega, damping, mass, directions = _mode_arrays(frame)
-    count = len(omega)
     bands = [frame.band(mode, band_count(frame, mode, t[-1] - t[0])) for mode in frame.modes]
-    column = np.concatenate([np.arange(count)]
-                            + [np.full(len(band), index) for index, band in enumerate(bands)])
-    every_omega = np.concatenate([omega, 2.0 * math.pi * np.concatenate(bands)])
-    every_damping = damping[column]
+    sizes = np.array([len(band) for band in bands])
+    first = np.cumsum(sizes) - sizes
+    nominal = first + sizes // 2  # f itself, the middle of its odd band
+    column = np.repeat(np.arange(len(bands)), sizes)
+    band_omega, band_damping = 2.0 * math.pi * np.concatenate(bands), damping[column]
     steps, decay = _hold_steps(t, (force @ directions.T / mass)[:, column],
-                               _eigenvalue(every_omega, every_damping))
+                               _eigenvalue(band_omega, band_damping))
     displacement, velocity = _states(
-        _propagate(t, steps[:, :count], decay[:, :count], damping * omega), omega, damping)
-    residuals = residual_amplitude(*_states(_end_state(steps, decay), every_omega,
-                                            every_damping), every_omega, every_damping)
-    residual = residuals[:count]
-    worst = np.maximum(residual, np.maximum.reduceat(
-        residuals[count:], np.searchsorted(column[count:], np.arange(count))))
+        _propagate(t, steps[:, nominal], decay[:, nominal], damping * omega), omega, damping)
+    residuals = residual_amplitude(*_states(_end_state(steps, decay), band_omega,
+                                            band_damping), band_omega, band_damping)
+    residual, worst = residuals[nominal], np.maximum.reduceat(residuals, first)
     during = _peak_between_samples(t, displacement, velocity)
     after = free_vibration_peak(displacement[-1], velocity[-1], omega, damping)
     settle = settling_time(residual, omega, damping, frame.settle_tolerance)
