@@ -60,8 +60,9 @@ def oscillator_response(t, load, omega, damping):
 
     the exact first-order-hold step; x = Im q / w_d and x' = Re q - zeta w x.
     """
-    steps, decay = _hold_steps(t, load, _eigenvalue(omega, damping))
-    return _states(_propagate(t, steps, decay, damping * omega), omega, damping)
+    lam = _eigenvalue(omega, damping)
+    steps, decay = _hold_steps(t, load, lam)
+    return _states(_propagate(t, steps, decay, -lam.real), lam)
 
 
 def residual_spectrum(t, load, omega, damping):
@@ -70,9 +71,8 @@ def residual_spectrum(t, load, omega, damping):
 
     The arguments are those of :func:`oscillator_response`; only the end state is formed.
     """
-    steps, decay = _hold_steps(t, load, _eigenvalue(omega, damping))
-    return residual_amplitude(*_states(_end_state(steps, decay), omega, damping), omega,
-                              damping)
+    lam = _eigenvalue(omega, damping)
+    return np.abs(_end_state(*_hold_steps(t, load, lam))) / lam.imag  # A = |q| / w_d
 
 
 def residual_amplitude(displacement, velocity, omega, damping):
@@ -89,17 +89,10 @@ def free_vibration_peak(displacement, velocity, omega, damping):
     """
     Largest |x| of the free vibration that starts from (x, x') (arrays broadcast).
 
-    x = A e^(-zeta w t) sin(w_d t + phi) turns where w_d t + phi = arccos(zeta) mod pi, with
-    |x| = A sqrt(1 - zeta^2) e^(-zeta w t) there; the first turn is the largest, unless |x| is
-    falling at the start, when the start itself may be.
+    That is |x| at the start or at the first turn of x = A e^(-zeta w t) sin(w_d t + phi).
     """
-    root = np.sqrt(1.0 - damping ** 2)
-    damped = omega * root
-    phase = np.arctan2(damped * displacement, velocity + damping * omega * displacement)
-    first_turn = np.mod(np.arccos(damping) - phase, math.pi) / damped
-    turn = residual_amplitude(displacement, velocity, omega, damping) * root * np.exp(
-        -damping * omega * first_turn)
-    return np.maximum(np.abs(displacement), turn)
+    lam = _eigenvalue(omega, damping)
+    return _free_peak(velocity - lam.conjugate() * displacement, lam)
 
 
 def settling_time(amplitude, omega, damping, tolerance):
@@ -145,32 +138,33 @@ def frame_figures(frame, t, force):
     first = np.cumsum(sizes) - sizes
     nominal = first + sizes // 2  # f itself, the middle of its odd band
     column = np.repeat(np.arange(len(bands)), sizes)
-    band_omega, band_damping = 2.0 * math.pi * np.concatenate(bands), damping[column]
-    steps, decay = _hold_steps(t, (force @ directions.T / mass)[:, column],
-                               _eigenvalue(band_omega, band_damping))
-    displacement, velocity = _states(
-        _propagate(t, steps[:, nominal], decay[:, nominal], damping * omega), omega, damping)
-    residuals = residual_amplitude(*_states(_end_state(steps, decay), band_omega,
-                                            band_damping), band_omega, band_damping)
+    lam = _eigenvalue(2.0 * math.pi * np.concatenate(bands), damping[column])
+    steps, decay = _hold_steps(t, (force @ directions.T / mass)[:, column], lam)
+    residuals = np.abs(_end_state(steps, decay)) / lam.imag  # A = |q| / w_d
     residual, worst = residuals[nominal], np.maximum.reduceat(residuals, first)
-    during = _peak_between_samples(t, displacement, velocity)
-    after = free_vibration_peak(displacement[-1], velocity[-1], omega, damping)
+    lam = lam[nominal]
+    q = _propagate(t, steps[:, nominal], decay[:, nominal], -lam.real)
+    during = _peak_between_samples(t, *_states(q, lam))
+    after = _free_peak(q[-1], lam)
     settle = settling_time(residual, omega, damping, frame.settle_tolerance)
+    rows = zip(frame.modes, during.tolist(), after.tolist(), residual.tolist(), worst.tolist(),
+               settle.tolist())
     modes = [{
         'direction': mode.direction.tolist(),
         'frequency': mode.frequency,
-        'peak_displacement': float(max(during[index], after[index])),
-        'peak_displacement_during': float(during[index]),
-        'peak_displacement_after': float(after[index]),
-        'residual_amplitude': float(residual[index]),
-        'worst_residual_amplitude': float(worst[index]),
-        'settling_time': float(settle[index]),
-    } for index, mode in enumerate(frame.modes)]
+        'peak_displacement': max(peak_during, peak_after),
+        'peak_displacement_during': peak_during,
+        'peak_displacement_after': peak_after,
+        'residual_amplitude': amplitude,
+        'worst_residual_amplitude': worst_amplitude,
+        'settling_time': settle_time,
+    } for mode, peak_during, peak_after, amplitude, worst_amplitude, settle_time in rows]
     return {
         'frame': modes,
-        'frame_residual_amplitude': float(residual.max()),
-        'frame_worst_residual_amplitude': float(worst.max()),
-        'frame_settling_time': float(settle.max()),
+        'frame_residual_amplitude': max(mode['residual_amplitude'] for mode in modes),
+        'frame_worst_residual_amplitude': max(mode['worst_residual_amplitude']
+                                              for mode in modes),
+        'frame_settling_time': max(mode['settling_time'] for mode in modes),
     }
 
 
@@ -188,6 +182,7 @@ def _hold_steps(t, load, lam):
     z = lam * step
     expm1 = np.expm1(z)
     phi2 = (z * expm1 + z - expm1) / z ** 2
+    load = load.astype(complex)  # one cast, not one per product
     steps = load[1:] * (step * (expm1 / z - phi2)) + load[:-1] * (step * phi2)
     return steps, np.broadcast_to(expm1 + 1.0, steps.shape)
 
@@ -218,10 +213,24 @@ def _end_state(steps, decay):
     return (steps * carry).sum(axis=0)
 
 
-def _states(q, omega, damping):
+def _states(q, lam):
     """Return x = Im q / w_d and x' = Re q - zeta w x from q = x' - conj(lambda) x."""
-    displacement = q.imag / (omega * np.sqrt(1.0 - damping ** 2))
-    return displacement, q.real - damping * omega * displacement
+    displacement = q.imag / lam.imag
+    return displacement, q.real + lam.real * displacement
+
+
+def _free_peak(q, lam):
+    """
+    Return the largest |x| of the free vibration from q = x' - conj(lambda) x.
+
+    x = A e^(-zeta w t) sin(w_d t + phi) with A = |q| / w_d and phi = arg q turns where
+    w_d t + phi = arccos(zeta) = arg(-conj(lambda)) mod pi, with |x| = A sqrt(1 - zeta^2)
+    e^(-zeta w t) there; the first turn is the largest, unless |x| is falling at the start,
+    when the start itself may be.
+    """
+    turn = np.mod(np.angle(-lam.conjugate()) - np.angle(q), math.pi) / lam.imag
+    return np.maximum(np.abs(q.imag), np.abs(q) * (lam.imag / np.abs(lam))
+                      * np.exp(lam.real * turn)) / lam.imag
 
 
 def _peak_between_samples(t, displacement, velocity):
