@@ -3,6 +3,7 @@
 from dataclasses import dataclass
 
 from delta_balance import load_robot, plan_move, PlanningError, RobotDescriptionError
+from delta_balance.model.frame_response import frame_figures
 from delta_balance.planning.paper import PAPER_MOVE
 from delta_balance.planning.planner import sample_times
 from delta_balance.planning.shaped import (band_amplitudes, DURATION_TOLERANCE, residual_weights,
@@ -233,16 +234,25 @@ def test_bad_inputs_are_refused_with_their_name(move, change, error, name):
         shaped_law(**{**request, **change})
 
 
-def test_the_law_drives_the_planner_on_the_com_line(move, monkeypatch):
-    law = shaped_law(PAPER_MOVE.duration, RATE, *move, FRAME, UNCERTAINTY, TOLERANCE)
-    monkeypatch.setitem(TIME_LAWS, 'shaped', law)
-    plan = plan_move(load_robot(), PAPER_MOVE.start, PAPER_MOVE.goal, PAPER_MOVE.duration,
+def test_com_shaped_plans_the_law_of_the_move_against_the_robot_frame(move):
+    robot = load_robot()
+    frame = robot.frame
+    plan = plan_move(robot, PAPER_MOVE.start, PAPER_MOVE.goal, PAPER_MOVE.duration,
                      profile='com_shaped')
+    law = shaped_law(PAPER_MOVE.duration, RATE, *move, frame.modes,
+                     frame.frequency_uncertainty, frame.residual_tolerance)
     mass, displacement = move
     expected = mass * np.linalg.norm(displacement) * law.peak_acceleration \
         / PAPER_MOVE.duration ** 2
     assert plan.peak_shaking_force == pytest.approx(expected, rel=1e-9)
     assert plan.max_com_path_deviation < 1e-9
+    # The plan's own frame figures, by the exact first-order-hold response of its samples
+    # (model/frame_response.py, another route than the LP's kernel), meet the tolerance.
+    figures = frame_figures(frame, plan.t, plan.shaking_force)
+    assert figures['frame_worst_residual_amplitude'] <= frame.residual_tolerance * 1.01
+    quintic = plan_move(robot, PAPER_MOVE.start, PAPER_MOVE.goal, PAPER_MOVE.duration,
+                        profile='platform_quintic')
+    assert plan.peak_shaking_force <= 0.88 * quintic.peak_shaking_force
 
 
 def test_the_tradeoff_falls_to_the_bangbang_once_it_is_tolerated(tmp_path):

@@ -14,7 +14,7 @@ from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
 from delta_balance.model.kinematics import forward_kinematics
 from delta_balance.nodes import parameters, support
-from delta_balance.planning.planner import LimitError, plan_move, PROFILES
+from delta_balance.planning.planner import plan_move, PROFILES
 from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
@@ -118,8 +118,7 @@ class PlannerNode(Node):
             plan = plan_move(self.robot, values['start'], goal, duration, self._payload,
                              profile, self._parameter('sample_rate'))
         except DeltaBalanceError as error:
-            if isinstance(error, LimitError) and error.shortest_duration is not None:
-                values['shortest_duration'] = error.shortest_duration
+            values['shortest_duration'] = getattr(error, 'shortest_duration', None)
             text = f'goal {self._goal_count} refused: {error}'
             if isinstance(error, NotReady):  # a flood of these must not flood the log
                 values[Key.TRANSIENT] = True

@@ -10,7 +10,6 @@ method, or 'platform', the usual way a Delta is commanded) and the time law of
 from dataclasses import dataclass, fields
 import math
 
-from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import check_payload
 from delta_balance.model.dynamics import (force_lower_bound, LinkMotion, peak_magnitude,
                                           point_mass_dynamics, PointMassDynamics)
@@ -18,18 +17,16 @@ from delta_balance.model.kinematics import (inverse_kinematics, joint_jacobian, 
                                             leg_geometry, UnreachableError)
 from delta_balance.model.mass_model import (centre_of_mass, com_acceleration_bias, com_jacobian,
                                             PointMasses)
+from delta_balance.planning.sampling import PlanningError, sample_times
+from delta_balance.planning.shaped import shaped_law
 from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
 
 PATHS = ('com', 'platform')
-PROFILES = tuple(f'{path}_{law}' for path in PATHS for law in TIME_LAWS)
+SHAPED = 'shaped'  # the law planned per move against the frame (planning/shaped.py)
+PROFILES = tuple(f'{path}_{law}' for path in PATHS for law in (*TIME_LAWS, SHAPED))
 NEWTON_TOLERANCE = 1e-12
 NEWTON_MAX_ITERATIONS = 25
-MAX_SAMPLES = 1_000_000
-
-
-class PlanningError(DeltaBalanceError):
-    """A move that cannot be planned, or whose plan breaks a limit of the robot."""
 
 
 class LimitError(PlanningError):
@@ -83,15 +80,18 @@ class Plan(LinkMotion, PointMassDynamics):
                                     self.com_positions[-1])
 
 
-def plan_move(robot, start, goal, duration, payload=0.0, profile='com_bangbang', rate=1000.0):
+def plan_move(robot, start, goal, duration, payload=0.0, profile='com_bangbang', rate=1000.0,
+              jerk_max=None):
     """
     Plan a rest-to-rest move of the platform from ``start`` to ``goal`` in ``duration`` s.
 
     Samples are spaced by at most 1 / ``rate`` and include both ends.  The plan is checked
-    against the robot's limits before it is returned (:class:`LimitError` otherwise).
+    against the robot's limits before it is returned (:class:`LimitError` otherwise).  A
+    ``*_shaped`` profile leaves every mode of ``robot.frame`` still, under ``jerk_max``
+    (m/s^3 along the CoM's line) if given.
     """
     try:
-        plan = _plan_unchecked(robot, start, goal, duration, payload, profile, rate)
+        plan = _plan_unchecked(robot, start, goal, duration, payload, profile, rate, jerk_max)
     except UnreachableError as error:
         for name, point in (('start', start), ('goal', goal)):
             try:
@@ -104,21 +104,30 @@ def plan_move(robot, start, goal, duration, payload=0.0, profile='com_bangbang',
 
 
 def parse_profile(profile):
-    """('com' | 'platform', time law) of a profile name such as 'com_bangbang'."""
+    """('com' | 'platform', time law name) of a profile name such as 'com_bangbang'."""
     path, _, law = str(profile).partition('_')
-    if path not in PATHS or law not in TIME_LAWS:
+    if path not in PATHS or (law not in TIME_LAWS and law != SHAPED):
         raise PlanningError(f'unknown profile {profile!r}; known: {", ".join(PROFILES)}')
-    return path, TIME_LAWS[law]
+    return path, law
 
 
-def sample_times(duration, rate):
-    """0 .. duration, both ends included, spaced by at most 1 / rate."""
-    duration, rate = _positive('duration', duration), _positive('rate', rate)
-    count = math.ceil(duration * rate - 1e-9) + 1
-    if count > MAX_SAMPLES:
-        raise PlanningError(f'duration {duration} s at rate {rate} Hz makes {count} samples, '
-                            f'more than {MAX_SAMPLES}')
-    return np.linspace(0.0, duration, max(count, 2))
+def time_law(robot, masses, start, goal, duration, rate, name, jerk_max=None):
+    """
+    Return the law ``name`` of a move: one of TIME_LAWS, or the shaped law of this move.
+
+    The shaped law is built from the CoM's displacement S(goal) - S(start) (exact for a CoM
+    line, the first-order force direction of a platform line) and ``robot.frame``'s modes;
+    without a frame it is the bang-bang, and a move of zero length needs no shaping.
+    """
+    if name != SHAPED:
+        return TIME_LAWS[name]
+    displacement = centre_of_mass(robot, goal, masses) - centre_of_mass(robot, start, masses)
+    if not displacement.any():
+        return TIME_LAWS['bangbang']
+    frame = robot.frame
+    return shaped_law(duration, rate, masses.total, displacement,
+                      frame.modes if frame else (), frame.frequency_uncertainty if frame else 0.0,
+                      frame.residual_tolerance if frame else 1.0, jerk_max)
 
 
 def check_limits(robot, plan):
@@ -188,13 +197,14 @@ def _static_torques(robot, plan):
     return point_mass_dynamics(robot, masses, at_rest, legs).joint_torques
 
 
-def _plan_unchecked(robot, start, goal, duration, payload, profile, rate):
-    path, law = parse_profile(profile)
+def _plan_unchecked(robot, start, goal, duration, payload, profile, rate, jerk_max):
+    path, law_name = parse_profile(profile)
     start, goal = _point('start', start), _point('goal', goal)
     check_payload(robot, payload)
     t = sample_times(duration, rate)
-    sigma, sigma_rate, sigma_accel = law.evaluate(t / duration)
     masses = PointMasses.of(robot, payload)
+    law = time_law(robot, masses, start, goal, duration, rate, law_name, jerk_max)
+    sigma, sigma_rate, sigma_accel = law.evaluate(t / duration)
     if path == 'platform':
         motion, legs = _straight_platform(robot, start, goal, duration, sigma, sigma_rate,
                                           sigma_accel)
@@ -264,13 +274,6 @@ def _point(name, value):
     if not np.all(np.isfinite(point)):
         raise PlanningError(f'{name} {point.tolist()} must be finite')
     return point
-
-
-def _positive(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or value <= 0.0:
-        raise PlanningError(f'{name} {value!r} must be a finite number > 0')
-    return float(value)
 
 
 def _distance_to_segment(points, first, last):

@@ -14,7 +14,7 @@ import math
 import numbers
 
 from delta_balance.model.description import RobotDescriptionError
-from delta_balance.planning.planner import PlanningError, sample_times
+from delta_balance.planning.sampling import PlanningError, sample_times
 from delta_balance.planning.time_laws import BangBang
 import numpy as np
 from scipy.interpolate import PPoly

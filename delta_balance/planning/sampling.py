@@ -1,0 +1,30 @@
+"""The sample times of every plan, and the error of a move that cannot be planned."""
+
+import math
+
+from delta_balance.errors import DeltaBalanceError
+import numpy as np
+
+MAX_SAMPLES = 1_000_000
+
+
+class PlanningError(DeltaBalanceError):
+    """A move that cannot be planned, or whose plan breaks a limit of the robot."""
+
+
+def sample_times(duration, rate):
+    """0 .. duration, both ends included, spaced by at most 1 / rate."""
+    duration, rate = positive('duration', duration), positive('rate', rate)
+    count = math.ceil(duration * rate - 1e-9) + 1
+    if count > MAX_SAMPLES:
+        raise PlanningError(f'duration {duration} s at rate {rate} Hz makes {count} samples, '
+                            f'more than {MAX_SAMPLES}')
+    return np.linspace(0.0, duration, max(count, 2))
+
+
+def positive(name, value):
+    """Return ``value`` as a float if it is a finite number > 0; refuse it otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or value <= 0.0:
+        raise PlanningError(f'{name} {value!r} must be a finite number > 0')
+    return float(value)
