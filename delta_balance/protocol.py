@@ -74,6 +74,13 @@ class Key:
     SATURATED = 'saturated'
     LATE_STEPS = 'late_steps'
     MEASURING = 'measuring'    # monitor status: its streams and statuses are all heard
+    # The frame's figures of a move, worst over modes (m, s), and each mode's residual (m):
+    FRAME_RESIDUAL_AMPLITUDE = 'frame_residual_amplitude'
+    FRAME_WORST_RESIDUAL_AMPLITUDE = 'frame_worst_residual_amplitude'  # over f (1 -+ u) too
+    FRAME_SETTLING_TIME = 'frame_settling_time'
+    FRAME_MODE_RESIDUALS = 'frame_mode_residual_amplitudes'
+    PREDICTED = 'predicted_'     # prefix of a planner's prediction of a figure
+    BASELINE = 'baseline_'       # prefix of the baseline profile's prediction
 
 
 TRUE, FALSE = 'true', 'false'  # how a boolean value is written

@@ -8,7 +8,7 @@ from delta_balance.analysis.records import ExecutedMove, JointSeries, Status, Wr
 from delta_balance.analysis.segmenter import MoveSegmenter, segment_moves
 from delta_balance.analysis.shaking import evaluate_move, static_model_wrench, TARE_WINDOW
 from delta_balance.model.description import GRAVITY
-from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.paper import PAPER_MOVE, summary
 from delta_balance.protocol import Source
 from helpers import force_plate, OFFSET_FORCE, OFFSET_MOMENT, REST_SAMPLES, START
 import numpy as np
@@ -50,6 +50,14 @@ def test_the_known_shaking_comes_back_tared(robot, plan):
     magnitude = np.linalg.norm(plan.shaking_force, axis=1)
     assert metrics.rms_force == pytest.approx(math.sqrt(np.mean(magnitude ** 2)), rel=1e-12)
     assert metrics.rms_force < metrics.peak_force
+    # The frame's figures of the measured move are those the plan predicts.
+    predicted = summary(plan, robot)
+    figures = metrics.figures()
+    for key in ('frame_residual_amplitude', 'frame_worst_residual_amplitude',
+                'frame_settling_time'):
+        assert figures[key] == pytest.approx(predicted[key], rel=1e-6), key
+    assert figures['frame_mode_residual_amplitudes'] == pytest.approx(
+        [mode['residual_amplitude'] for mode in predicted['frame']], rel=1e-6)
 
 
 def test_a_constant_tare_would_take_the_weight_shift_for_shaking(robot, plan):
@@ -180,7 +188,9 @@ def test_a_sim_silent_from_the_start_of_a_move_gives_well_formed_figures(robot):
     assert (figures['samples'], figures['duration'], figures['interrupted']) == (0, 0.0, True)
     assert figures['predicted_peak_force'] == 1513.5
     assert [key for key, value in figures.items() if value is None] == \
-        ['peak_force', 'rms_force', 'peak_moment', 'rms_moment']
+        ['peak_force', 'rms_force', 'peak_moment', 'rms_moment', 'frame_residual_amplitude',
+         'frame_worst_residual_amplitude', 'frame_settling_time',
+         'frame_mode_residual_amplitudes']
     assert not any(isinstance(value, float) and math.isnan(value) for value in figures.values())
 
 

@@ -14,11 +14,13 @@ import signal
 import subprocess
 import sys
 
+from delta_balance import load_robot
 from delta_balance.analysis.bags import read_bag
 from delta_balance.analysis.records import WrenchSeries
 from delta_balance.analysis.shaking import measure_moves
 from delta_balance.nodes import support
 from delta_balance.nodes.monitor_node import MonitorNode
+from delta_balance.planning.paper import summary
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from helpers import force_plate, START
@@ -53,7 +55,12 @@ def test_the_metrics_of_a_known_shaking_and_the_bag_that_holds_it(
     assert set(first) - {'level', 'message'} == {
         'trajectory_id', 'profile', 'payload', 'duration', 'peak_force', 'rms_force',
         'peak_moment', 'rms_moment', 'predicted_peak_force', 'predicted_peak_moment',
-        'samples', 'interrupted'}
+        'samples', 'interrupted', 'frame_residual_amplitude', 'frame_worst_residual_amplitude',
+        'frame_settling_time', 'frame_mode_residual_amplitudes'}
+    # The frame's figures of the measured wrench: those the plan predicts for its force.
+    predicted = summary(paper_plan, load_robot())
+    assert float(first['frame_worst_residual_amplitude']) == pytest.approx(
+        predicted['frame_worst_residual_amplitude'], rel=1e-6)
     assert (first['trajectory_id'], first['profile'], first['payload']) == \
         ('1', 'com_bangbang', '0.0')
     assert first['samples'] == str(len(paper_plan.t)) and first['interrupted'] == 'false'

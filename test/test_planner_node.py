@@ -16,7 +16,7 @@ from delta_balance.model.kinematics import forward_kinematics, inverse_kinematic
 from delta_balance.model.mass_model import centre_of_mass, PointMasses
 from delta_balance.nodes import support
 from delta_balance.nodes.planner_node import PlannerNode
-from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.paper import PAPER_MOVE, summary
 from delta_balance.planning.planner import LimitError
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
@@ -34,7 +34,10 @@ from trajectory_msgs.msg import JointTrajectory
 TIMEOUT = 60.0  # s for any one answer, on a loaded machine
 OK_KEYS = {'goal_id', 'profile', 'duration', 'payload', 'start', 'goal', 'points',
            'predicted_peak_force', 'predicted_peak_moment', 'baseline_profile',
-           'baseline_predicted_peak_force', 'baseline_predicted_peak_moment'}
+           'baseline_predicted_peak_force', 'baseline_predicted_peak_moment'} | {
+    f'{who}predicted_frame_{figure}' for who in ('', 'baseline_')
+    for figure in ('residual_amplitude', 'worst_residual_amplitude', 'settling_time',
+                   'mode_residual_amplitudes')}
 FLOAT_EPSILON = np.finfo(np.float32).eps  # what joint_trajectory_controller calls zero
 STATE_PERIOD = 0.02  # s between the joint states that the cell's sim publishes
 # A real case of a reachable goal whose planned path is not, found by a random search with
@@ -214,6 +217,12 @@ def test_a_goal_becomes_a_trajectory_as_joint_trajectory_controller_takes_it(cel
                          profile='platform_quintic')
     assert float(status['baseline_predicted_peak_force']) == baseline.peak_shaking_force
     assert float(status['baseline_predicted_peak_moment']) == baseline.peak_shaking_moment
+    for who, predicted in (('', summary(plan, robot)), ('baseline_', summary(baseline, robot))):
+        assert float(status[f'{who}predicted_frame_worst_residual_amplitude']) == \
+            predicted['frame_worst_residual_amplitude']
+        assert values_of(status[f'{who}predicted_frame_mode_residual_amplitudes']) == \
+            pytest.approx([mode['residual_amplitude'] for mode in predicted['frame']],
+                          rel=1e-15)
 
 
 def test_the_move_starts_from_the_latest_joint_state(cell, robot):

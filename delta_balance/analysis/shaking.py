@@ -18,10 +18,13 @@ rest (a frame mount, a mass the description lacks), measured before each move.
 
 from dataclasses import dataclass
 import math
+from typing import Optional
 
 from delta_balance.analysis.records import ExecutedMove, finite_or_none
 from delta_balance.analysis.segmenter import segment_moves
 from delta_balance.model.dynamics import peak_magnitude, static_wrench
+from delta_balance.model.frame import Frame
+from delta_balance.model.frame_response import frame_figures
 from delta_balance.model.kinematics import forward_kinematics
 from delta_balance.model.mass_model import centre_of_mass, PointMasses
 from delta_balance.protocol import Key
@@ -45,7 +48,8 @@ class MoveMetrics:
     The tared shaking wrench of one move and its figures (N, N m, s).
 
     ``time`` is each sample's stamp from the move's start; ``force`` and ``moment`` the
-    shaking wrench at those samples, (N, 3).
+    shaking wrench at those samples, (N, 3).  With the robot's ``frame``, the figures hold
+    the frame's response to that force too.
     """
 
     move: ExecutedMove
@@ -53,6 +57,7 @@ class MoveMetrics:
     time: np.ndarray
     force: np.ndarray
     moment: np.ndarray
+    frame: Optional[Frame] = None
 
     @property
     def samples(self):
@@ -94,7 +99,21 @@ class MoveMetrics:
                    Key.PREDICTED_PEAK_FORCE: move.predicted_peak_force,
                    Key.PREDICTED_PEAK_MOMENT: move.predicted_peak_moment,
                    Key.SAMPLES: self.samples, Key.INTERRUPTED: move.interrupted}
+        if self.frame is not None:
+            figures.update(frame_keys(self.frame, self.time, self.force))
         return {key: finite_or_none(value) for key, value in figures.items()}
+
+
+def frame_keys(frame, t, force):
+    """Return the frame's figures under ``force`` (N, 3) at ``t`` as status keys."""
+    if len(t) < 2:
+        return dict.fromkeys((Key.FRAME_RESIDUAL_AMPLITUDE, Key.FRAME_WORST_RESIDUAL_AMPLITUDE,
+                              Key.FRAME_SETTLING_TIME, Key.FRAME_MODE_RESIDUALS))
+    figures = frame_figures(frame, t, force)
+    return {Key.FRAME_RESIDUAL_AMPLITUDE: figures['frame_residual_amplitude'],
+            Key.FRAME_WORST_RESIDUAL_AMPLITUDE: figures['frame_worst_residual_amplitude'],
+            Key.FRAME_SETTLING_TIME: figures['frame_settling_time'],
+            Key.FRAME_MODE_RESIDUALS: [mode['residual_amplitude'] for mode in figures['frame']]}
 
 
 def static_model_wrench(robot, payload, joint_positions):
@@ -152,7 +171,7 @@ def evaluate_move(robot, move, wrench, joints):
     force, moment = shaking_wrench(robot, move.payload, tare, wrench.force[during],
                                    wrench.moment[during], configuration(during))
     return MoveMetrics(move=move, tare=tare, time=wrench.stamp[during] - move.start,
-                       force=force, moment=moment)
+                       force=force, moment=moment, frame=robot.frame)
 
 
 def measure_moves(robot, statuses, wrench, joints):

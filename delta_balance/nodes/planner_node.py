@@ -10,6 +10,7 @@ import time
 
 from builtin_interfaces.msg import Duration
 from delta_balance import protocol
+from delta_balance.analysis.shaking import frame_keys
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
 from delta_balance.model.kinematics import forward_kinematics
@@ -128,9 +129,7 @@ class PlannerNode(Node):
             self._publish_status(DiagnosticStatus.ERROR, f'{Event.REFUSED}: {error}', values)
             return
         trajectory = trajectory_message(plan)
-        values.update(points=len(trajectory.points),
-                      **{Key.PREDICTED_PEAK_FORCE: plan.peak_shaking_force,
-                         Key.PREDICTED_PEAK_MOMENT: plan.peak_shaking_moment},
+        values.update(points=len(trajectory.points), **predictions(self.robot, plan),
                       **self._baseline(values['start'], goal, duration))
         # The status goes first: whoever sees the robot react has already seen the plan.
         self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
@@ -170,20 +169,30 @@ class PlannerNode(Node):
         self._in_flight = None
 
     def _baseline(self, start, goal, duration):
-        """Predicted peaks of the same move with the baseline profile (NaN if refused)."""
+        """Predictions of the same move with the baseline profile (its reason if refused)."""
         profile = self._parameter('baseline_profile')
-        values = {'baseline_profile': profile}
+        values = {Key.BASELINE + Key.PROFILE: profile}
         try:
             plan = plan_move(self.robot, start, goal, duration, self._payload, profile,
                              self._parameter('sample_rate'))
         except DeltaBalanceError as error:
-            return dict(values, baseline_reason=str(error))
-        return dict(values, baseline_predicted_peak_force=plan.peak_shaking_force,
-                    baseline_predicted_peak_moment=plan.peak_shaking_moment)
+            return dict(values, **{Key.BASELINE + Key.REASON: str(error)})
+        return dict(values, **{Key.BASELINE + key: value
+                               for key, value in predictions(self.robot, plan).items()})
 
     def _publish_status(self, level, message, values):
         self._status.publish(support.status_array(
             self.get_clock().now().to_msg(), Source.PLANNER, level, message, values))
+
+
+def predictions(robot, plan):
+    """Return the status keys of a plan's predictions: peaks, and the frame's figures."""
+    values = {Key.PREDICTED_PEAK_FORCE: plan.peak_shaking_force,
+              Key.PREDICTED_PEAK_MOMENT: plan.peak_shaking_moment}
+    if robot.frame is not None:
+        values.update({Key.PREDICTED + key: value for key, value in
+                       frame_keys(robot.frame, plan.t, plan.shaking_force).items()})
+    return values
 
 
 def trajectory_message(plan):
