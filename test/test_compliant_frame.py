@@ -6,15 +6,16 @@ damping, 400 kg).  The residual a move leaves on each mode is predicted independ
 mode integrated by solve_ivp, driven by the shaking force measured on the pinned force plate.
 """
 
-from dataclasses import dataclass
+from dataclasses import replace
 import json
 
 from delta_balance import load_robot
 from delta_balance.cli import main
 from delta_balance.commands import compare as compare_command
-from delta_balance.model.description import GRAVITY, Robot, RobotDescriptionError
+from delta_balance.model.description import GRAVITY, RobotDescriptionError
+from delta_balance.model.frame import Frame, FrameMode
 from delta_balance.model.kinematics import inverse_kinematics
-from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE
+from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE, SHAPED
 from delta_balance.planning.planner import plan_move
 from delta_balance.sim import DeltaSim, simulate
 import numpy as np
@@ -25,27 +26,16 @@ ROBOT = load_robot()
 RIDING_MASS = 51.0  # kg on the frame with no payload: base 25.5, links and platform 25.5
 
 
-@dataclass(frozen=True)
-class Mode:
-    """A frame mode as the description's FrameMode has it."""
-
-    direction: tuple
-    frequency: float
-    damping: float
-    modal_mass: float
+FRAME = ROBOT.frame  # 20 Hz x, 24 Hz y, 60 Hz z, 2 % damping, 400 kg, u = 10 %
+MODES = FRAME.modes
 
 
-@dataclass(frozen=True)
-class Frame:
-    """The description's Frame, as far as the simulator reads it."""
-
-    modes: tuple
-    frequency_uncertainty: float
+def mode_of(direction, frequency, damping, modal_mass):
+    return FrameMode(np.array(direction, dtype=float), frequency, damping, modal_mass)
 
 
-MODES = (Mode((1.0, 0.0, 0.0), 20.0, 0.02, 400.0), Mode((0.0, 1.0, 0.0), 24.0, 0.02, 400.0),
-         Mode((0.0, 0.0, 1.0), 60.0, 0.02, 400.0))
-FRAME = Frame(MODES, 0.1)
+def frame_of(modes, uncertainty):
+    return Frame(tuple(modes), uncertainty, FRAME.residual_tolerance, FRAME.settle_tolerance)
 
 
 def free_vibration(rate, payload, steps):
@@ -125,7 +115,7 @@ def predicted_residuals(result, move_end):
 def runs():
     """Simulate the paper's move, empty, per profile: (plan, pinned, compliant result)."""
     cases = {}
-    for profile in (BALANCED, BASELINE):
+    for profile in (BALANCED, BASELINE, SHAPED):
         plan = plan_move(ROBOT, PAPER_MOVE.start, PAPER_MOVE.goal, PAPER_MOVE.duration,
                          profile=profile)
         cases[profile] = plan, simulate(ROBOT, plan), simulate(ROBOT, plan, frame=FRAME)
@@ -170,11 +160,11 @@ def test_the_frame_moves_the_robot_but_not_its_servoed_motion(runs, profile):
 
 
 def test_a_modal_mass_not_above_what_rides_on_the_frame_is_refused():
-    light = Frame((Mode((1.0, 0.0, 0.0), 20.0, 0.02, 20.0),), 0.1)
+    light = frame_of((mode_of((1.0, 0.0, 0.0), 20.0, 0.02, 20.0),), 0.1)
     with pytest.raises(RobotDescriptionError, match=r'frame\.modes\[0\]\.modal_mass = 20\.0 kg '
                        r'must exceed the 51\.0 kg that ride on the frame'):
         DeltaSim(ROBOT, frame=light)
-    barely = Frame((Mode((0.0, 0.0, 1.0), 20.0, 0.02, RIDING_MASS + 2.0),), 0.1)
+    barely = frame_of((mode_of((0.0, 0.0, 1.0), 20.0, 0.02, RIDING_MASS + 2.0),), 0.1)
     with DeltaSim(ROBOT, frame=barely) as sim:
         with pytest.raises(RobotDescriptionError, match=r'modal_mass = 53\.0 kg must exceed '
                            r'the 55\.0 kg'):
@@ -186,12 +176,12 @@ def test_a_modal_mass_not_above_what_rides_on_the_frame_is_refused():
 def test_a_mode_too_fast_for_the_step_is_refused(rate, uncertainty):
     with pytest.raises(RobotDescriptionError, match=rf'frame\.modes\[2\]\.frequency = 60\.0 Hz '
                        rf'is too fast for the simulator at {rate:g} Hz'):
-        DeltaSim(ROBOT, rate=rate, frame=Frame(MODES, uncertainty))
-    DeltaSim(ROBOT, rate=rate, frame=Frame(MODES[:2], uncertainty)).close()  # 24 Hz is not
+        DeltaSim(ROBOT, rate=rate, frame=frame_of(MODES, uncertainty))
+    DeltaSim(ROBOT, rate=rate, frame=frame_of(MODES[:2], uncertainty)).close()  # 24 Hz is not
 
 
 def test_directions_that_are_not_orthogonal_and_misplaced_displacements_are_refused():
-    skew = (MODES[0], Mode((0.6, 0.8, 0.0), 24.0, 0.02, 400.0))
+    skew = (MODES[0], mode_of((0.6, 0.8, 0.0), 24.0, 0.02, 400.0))
     with pytest.raises(RobotDescriptionError, match='mutually orthogonal'):
         DeltaSim(ROBOT, frame=skew)
     with DeltaSim(ROBOT) as sim:
@@ -202,25 +192,28 @@ def test_directions_that_are_not_orthogonal_and_misplaced_displacements_are_refu
             sim.reset(frame_displacements=[1e-4, 0.0])
 
 
-@dataclass(frozen=True)
-class FramedRobot(Robot):
-    """The paper robot with a frame, as the description will give it."""
-
-    frame: Frame = None
-
-
 def test_compare_sim_frame_adds_the_compliant_figures(capfd, monkeypatch):
-    robot = FramedRobot(**{name: getattr(ROBOT, name) for name in Robot.__dataclass_fields__},
-                        frame=FRAME)
-    monkeypatch.setattr(compare_command, 'load_robot', lambda path: robot)
     assert main(['compare', '--frame', '--payload', '0', '--json']) == 0
     rows = json.loads(capfd.readouterr().out)
-    assert len(rows) == 2
+    assert [row['profile'] for row in rows] == [BALANCED, BASELINE, SHAPED]
     for row in rows:
         assert 1e-5 < row['sim_frame_residual_amplitude'] < 1e-3
         assert 1e-5 < row['sim_platform_residual'] < 2e-3
         assert row['sim_frame_peak_force'] > row['sim_peak_force']
-    monkeypatch.setattr(compare_command, 'load_robot', lambda path: ROBOT)
+    monkeypatch.setattr(compare_command, 'load_robot', lambda path: replace(ROBOT, frame=None))
     with pytest.raises(SystemExit):
         main(['compare', '--frame', '--payload', '0'])
     assert 'has no frame section' in capfd.readouterr().err
+
+
+def test_com_shaped_leaves_the_compliant_frame_and_the_tool_still(runs):
+    measured = {profile: (result.peak_shaking_force, compliant.frame.residual_amplitudes,
+                          compliant.frame.platform_residual)
+                for profile, (_, result, compliant) in runs.items()}
+    force, residuals, platform = measured[SHAPED]
+    assert np.all(residuals <= 1.5 * FRAME.residual_tolerance), residuals
+    for other in (BALANCED, BASELINE):
+        other_force, other_residuals, other_platform = measured[other]
+        assert residuals.max() <= 0.25 * other_residuals.max()
+        assert platform <= 0.25 * other_platform  # the tool at the place point, in the world
+    assert force <= 0.9 * measured[BASELINE][0]

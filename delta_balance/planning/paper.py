@@ -24,6 +24,7 @@ class PlatformMove:
 PAPER_MOVE = PlatformMove(start=(0.0, 0.0, -1.0), goal=(0.3, 0.2, -0.9), duration=0.1264)
 PAPER_PAYLOADS = (0.0, 4.0)
 BALANCED, BASELINE = 'com_bangbang', 'platform_quintic'
+SHAPED = 'com_shaped'  # the CoM law that leaves the robot's frame still
 
 
 def reduction(balanced, baseline):

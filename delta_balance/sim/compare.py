@@ -12,9 +12,12 @@ from dataclasses import dataclass
 
 from delta_balance.model.dynamics import (force_lower_bound, LinkMotion, peak_magnitude,
                                           point_mass_dynamics, PointMassDynamics)
+from delta_balance.model.frame import Frame
+from delta_balance.model.frame_response import frame_figures, settling_time
 from delta_balance.model.kinematics import leg_geometry
 from delta_balance.model.mass_model import PointMasses
-from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS, reduction
+from delta_balance.planning.paper import (BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS,
+                                          reduction, SHAPED)
 from delta_balance.planning.planner import Plan, plan_move
 from delta_balance.sim.run import SimResult, simulate
 import numpy as np
@@ -39,6 +42,7 @@ class SimCase:
     model: PointMassDynamics
     result: SimResult
     compliant: SimResult = None
+    frame: Frame = None
 
     @property
     def force_lower_bound(self):
@@ -75,10 +79,47 @@ class SimCase:
             'saturated_steps': result.saturated_steps,
             'peak_joint_torque': np.abs(result.joint_torques).max(axis=0).tolist(),
         }
+        if self.frame is not None:
+            figures.update(self._frame_figures())
+        return figures
+
+    def _frame_figures(self):
+        """
+        Give the frame's residual predicted from the plan, from the pinned wrench, measured.
+
+        The pinned wrench is taken over the move only (the frame is still before it, and the
+        shaking force is zero after it).  Worst over modes, and per mode; m and s.
+        """
+        in_move = self.result.t <= self.plan.duration + 0.5 / self.result.rate
+        predicted = frame_figures(self.frame, self.plan.t, self.plan.shaking_force)
+        pinned = frame_figures(self.frame, self.result.t[in_move],
+                               self.result.shaking_force[in_move])
+        figures = {
+            'model_frame_residual_amplitude': predicted['frame_residual_amplitude'],
+            'model_frame_worst_residual_amplitude': predicted['frame_worst_residual_amplitude'],
+            'model_frame_settling_time': predicted['frame_settling_time'],
+            'model_frame_mode_residuals': [mode['residual_amplitude']
+                                           for mode in predicted['frame']],
+            'model_frame_mode_worst_residuals': [mode['worst_residual_amplitude']
+                                                 for mode in predicted['frame']],
+            'model_frame_mode_settling_times': [mode['settling_time']
+                                                for mode in predicted['frame']],
+            'wrench_frame_residual_amplitude': pinned['frame_residual_amplitude'],
+            'wrench_frame_mode_residuals': [mode['residual_amplitude']
+                                            for mode in pinned['frame']],
+        }
         if self.compliant is not None:
-            figures.update(sim_frame_residual_amplitude=self.compliant.frame.residual_amplitude,
-                           sim_platform_residual=self.compliant.frame.platform_residual,
-                           sim_frame_peak_force=self.compliant.peak_shaking_force)
+            motion = self.compliant.frame
+            modes = self.frame.modes
+            figures.update(
+                sim_frame_residual_amplitude=motion.residual_amplitude,
+                sim_frame_mode_residuals=np.asarray(motion.residual_amplitudes).tolist(),
+                sim_frame_mode_settling_times=[
+                    float(settling_time(amplitude, mode.omega, mode.damping,
+                                        self.frame.settle_tolerance))
+                    for amplitude, mode in zip(motion.residual_amplitudes, modes)],
+                sim_platform_residual=motion.platform_residual,
+                sim_frame_peak_force=self.compliant.peak_shaking_force)
         return figures
 
 
@@ -87,11 +128,11 @@ def simulate_paper_cases(robot, payloads=PAPER_PAYLOADS, rate=1000.0, move=PAPER
     """
     Simulate the paper's cases at ``rate``; plans are sampled at the same rate.
 
-    Both profiles for every payload, then the balanced profile planned for 0 kg while
+    Every profile for every payload, then the balanced profile planned for 0 kg while
     carrying each non-zero payload; each also on the compliant ``frame`` if one is given.
     """
     runs = [(profile, payload, payload) for payload in payloads
-            for profile in (BALANCED, BASELINE)]
+            for profile in (BALANCED, BASELINE, SHAPED)]
     runs += [(BALANCED, WRONG_PLANNED_PAYLOAD, payload) for payload in payloads
              if payload != WRONG_PLANNED_PAYLOAD]
     return [simulate_case(robot, plan_move(robot, move.start, move.goal, move.duration,
@@ -113,7 +154,8 @@ def simulate_case(robot, plan, payload, rate=1000.0, frame=None):
                    planned_payload=plan.payload, moving_mass=masses.total, plan=plan, model=model,
                    result=simulate(robot, plan, payload=payload, rate=rate),
                    compliant=None if frame is None else simulate(robot, plan, payload=payload,
-                                                                 rate=rate, frame=frame))
+                                                                 rate=rate, frame=frame),
+                   frame=robot.frame)
 
 
 def case_table(cases):
