@@ -83,19 +83,29 @@ class Plan(LinkMotion, PointMassDynamics):
                                     self.com_positions[-1])
 
 
-def plan_move(robot, start, goal, duration, payload=0.0, profile='com_bangbang', rate=1000.0):
+def plan_move(robot, start, goal, duration=None, payload=0.0, profile='com_bangbang',
+              rate=1000.0, max_shaking_force=None):
     """
     Plan a rest-to-rest move of the platform from ``start`` to ``goal`` in ``duration`` s.
 
     Samples are spaced by at most 1 / ``rate`` and include both ends.  The plan is checked
     against the robot's limits before it is returned (:class:`LimitError` otherwise).
+    Instead of a duration, ``max_shaking_force`` (N) asks for the shortest duration whose
+    peak shaking force stays within it and that keeps every limit (:mod:`budget`).
     """
+    if (duration is None) == (max_shaking_force is None):
+        raise PlanningError(f'give exactly one of duration ({duration!r}) and '
+                            f'max_shaking_force ({max_shaking_force!r})')
     try:
-        plan = _plan_unchecked(robot, start, goal, duration, payload, profile, rate)
+        if max_shaking_force is not None:
+            from delta_balance.planning.budget import budget_timing  # budget builds on this
+            duration = budget_timing(robot, start, goal, max_shaking_force, payload, profile,
+                                     rate).duration
+        plan = plan_unchecked(robot, start, goal, duration, payload, profile, rate)
     except UnreachableError as error:
         for name, point in (('start', start), ('goal', goal)):
             try:
-                inverse_kinematics(robot, _point(name, point))
+                inverse_kinematics(robot, as_point(name, point))
             except UnreachableError as end_error:
                 raise PlanningError(f'{name}: {end_error}') from None
         raise PlanningError(f'the {profile} path leaves the workspace: {error}') from None
@@ -113,7 +123,7 @@ def parse_profile(profile):
 
 def sample_times(duration, rate):
     """0 .. duration, both ends included, spaced by at most 1 / rate."""
-    duration, rate = _positive('duration', duration), _positive('rate', rate)
+    duration, rate = as_positive('duration', duration), as_positive('rate', rate)
     count = math.ceil(duration * rate - 1e-9) + 1
     if count > MAX_SAMPLES:
         raise PlanningError(f'duration {duration} s at rate {rate} Hz makes {count} samples, '
@@ -162,9 +172,20 @@ def shortest_duration(robot, plan):
     """
     Return the shortest duration at which the same move keeps its velocity and torque limits.
 
+    None when the static torque alone is too high (see :func:`duration_bounds`).
+    """
+    bounds = duration_bounds(robot, plan)
+    return None if bounds is None else max(bounds.values())
+
+
+def duration_bounds(robot, plan):
+    """
+    Return the shortest duration that each of the velocity and torque limits allows, s.
+
     The geometric path of either profile does not depend on the duration T, so joint
-    velocities scale as 1/T and torques as tau_static + tau_dynamic (T0 / T)^2: the bound
-    follows in closed form from one plan.  None when the static torque alone is too high.
+    velocities scale as 1/T and torques as tau_static + tau_dynamic (T0 / T)^2: the bounds
+    follow in closed form from one plan.  A dict keyed by the limit's description key, or
+    None when the static torque alone is too high.
     """
     static = _static_torques(robot, plan)
     dynamic = (plan.joint_torques - static) * plan.duration ** 2
@@ -176,7 +197,7 @@ def shortest_duration(robot, plan):
     torque_bound = 1.0 / math.sqrt(inverse_square.min()) if np.isfinite(
         inverse_square.min()) else 0.0
     velocity_bound = np.abs(plan.joint_velocities).max() * plan.duration / robot.velocity_max
-    return max(torque_bound, velocity_bound)
+    return {'joints.velocity_max': float(velocity_bound), 'joints.torque_max': torque_bound}
 
 
 def _static_torques(robot, plan):
@@ -188,9 +209,32 @@ def _static_torques(robot, plan):
     return point_mass_dynamics(robot, masses, at_rest, legs).joint_torques
 
 
-def _plan_unchecked(robot, start, goal, duration, payload, profile, rate):
+def plan_platform_path(robot, t, positions, velocities, accelerations, payload=0.0,
+                       profile='sampled', check=True):
+    """
+    Plan a platform path sampled at times ``t`` (from 0, s): positions, velocities, (N, 3).
+
+    The seam for timings that the planner's laws do not make (a jerk-limited generator, a
+    time-optimal parametrisation): the same dynamics and, unless not ``check``, the same
+    limit check as plan_move.
+    """
+    t = np.asarray(t, dtype=float)
+    check_payload(robot, payload)
+    masses = PointMasses.of(robot, payload)
+    try:
+        motion, legs = platform_motion(robot, positions, velocities, accelerations)
+    except UnreachableError as error:
+        raise PlanningError(f'the {profile} path leaves the workspace: {error}') from None
+    plan = _make_plan(robot, masses, profile, payload, t, motion, legs)
+    if check:
+        check_limits(robot, plan)
+    return plan
+
+
+def plan_unchecked(robot, start, goal, duration, payload, profile, rate):
+    """Plan the move as plan_move does, without checking the robot's limits."""
     path, law = parse_profile(profile)
-    start, goal = _point('start', start), _point('goal', goal)
+    start, goal = as_point('start', start), as_point('goal', goal)
     check_payload(robot, payload)
     t = sample_times(duration, rate)
     sigma, sigma_rate, sigma_accel = law.evaluate(t / duration)
@@ -201,8 +245,23 @@ def _plan_unchecked(robot, start, goal, duration, payload, profile, rate):
     else:
         motion, legs = _straight_com(robot, masses, start, goal, duration, sigma, sigma_rate,
                                      sigma_accel)
+    return _make_plan(robot, masses, profile, payload, t, motion, legs)
+
+
+def platform_motion(robot, positions, velocities, accelerations):
+    """Return the LinkMotion and LegGeometry of sampled platform positions, velocities, accels."""
+    positions = np.asarray(positions, dtype=float)
+    alpha = inverse_kinematics(robot, positions)
+    legs = leg_geometry(robot, positions, alpha)
+    alpha_rate, alpha_accel = joint_rates(legs, velocities, accelerations)
+    return LinkMotion(positions, np.asarray(velocities, dtype=float),
+                      np.asarray(accelerations, dtype=float), alpha, alpha_rate,
+                      alpha_accel), legs
+
+
+def _make_plan(robot, masses, profile, payload, t, motion, legs):
     dynamics = point_mass_dynamics(robot, masses, motion, legs)
-    return Plan(profile=profile, payload=float(payload), duration=float(duration),
+    return Plan(profile=profile, payload=float(payload), duration=float(t[-1]),
                 moving_mass=masses.total, joint_names=robot.joint_names, t=t, **vars(motion),
                 **vars(dynamics))
 
@@ -210,13 +269,9 @@ def _plan_unchecked(robot, start, goal, duration, payload, profile, rate):
 def _straight_platform(robot, start, goal, duration, sigma, sigma_rate, sigma_accel):
     """Move the platform on its straight line: motion and leg geometry of every sample."""
     displacement = goal - start
-    position = start + sigma[:, None] * displacement
-    velocity = (sigma_rate / duration)[:, None] * displacement
-    accel = (sigma_accel / duration ** 2)[:, None] * displacement
-    alpha = inverse_kinematics(robot, position)
-    legs = leg_geometry(robot, position, alpha)
-    alpha_rate, alpha_accel = joint_rates(legs, velocity, accel)
-    return LinkMotion(position, velocity, accel, alpha, alpha_rate, alpha_accel), legs
+    return platform_motion(robot, start + sigma[:, None] * displacement,
+                           (sigma_rate / duration)[:, None] * displacement,
+                           (sigma_accel / duration ** 2)[:, None] * displacement)
 
 
 def _straight_com(robot, masses, start, goal, duration, sigma, sigma_rate, sigma_accel):
@@ -256,7 +311,8 @@ def _straight_com(robot, masses, start, goal, duration, sigma, sigma_rate, sigma
     return LinkMotion(position, velocity, accel, alpha, alpha_rate, alpha_accel), legs
 
 
-def _point(name, value):
+def as_point(name, value):
+    """Return ``value`` as a finite point (3,), or refuse it naming ``name``."""
     try:
         point = np.array(value, dtype=float).reshape(3)
     except (TypeError, ValueError):
@@ -266,7 +322,8 @@ def _point(name, value):
     return point
 
 
-def _positive(name, value):
+def as_positive(name, value):
+    """Return ``value`` as a float, or refuse it unless it is a finite number > 0."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) \
             or not math.isfinite(value) or value <= 0.0:
         raise PlanningError(f'{name} {value!r} must be a finite number > 0')
