@@ -24,6 +24,8 @@ setup(
         'matplotlib',
         'pybullet',
         'rosbags',
+        'toppra',
+        'ruckig',
     ],
     zip_safe=True,
     maintainer='delta_balance developers',

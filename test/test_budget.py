@@ -42,7 +42,7 @@ def test_the_duration_is_the_root_of_the_peak_force(robot, profile):
 def test_the_timing_names_the_force_budget_when_it_binds(robot):
     timing = budget_timing(robot, START, GOAL, 1000.0, 4.0, 'platform_quintic')
     assert timing.binding == 'max_shaking_force'
-    assert timing.duration == max(timing.durations.values())
+    assert timing.duration == pytest.approx(max(timing.durations.values()), rel=1e-9)
     assert set(timing.durations) == {'max_shaking_force', 'joints.velocity_max',
                                      'joints.torque_max'}
 

@@ -12,13 +12,14 @@ from dataclasses import dataclass
 import math
 
 from delta_balance.planning.planner import (as_positive, duration_bounds, plan_unchecked,
-                                            PlanningError, sample_times)
+                                            PlanningError)
 import numpy as np
 from scipy.optimize import brentq
 
 MAX_DURATION = 10.0  # s: a budget that needs a longer move is refused
 REFERENCE_DURATION = 1.0  # s, the duration of the first plan, whose figures are scaled
-GRID_ITERATIONS = 5  # re-plans until the sample grid of the scaled duration stops changing
+GRID_ITERATIONS = 6  # re-plans until the sample grid of the scaled duration stops changing
+AGREEMENT = 1e-9  # relative: a plan whose figures ask for its own duration to this is final
 SEARCH_TOLERANCE = 1e-12  # relative duration tolerance of the root search
 LIMIT_MARGIN = 1e-9  # relative: a joint limit's own bound would meet it to rounding only
 # Profiles whose law changes with the duration, timed by a root search (the seam of the
@@ -53,26 +54,31 @@ def budget_timing(robot, start, goal, max_shaking_force, payload=0.0,
     Time the move from ``start`` to ``goal`` as briefly as ``max_shaking_force`` (N) allows.
 
     The plan's peak force is taken over its samples, so the scaling is re-done on the sample
-    grid of the scaled duration until that grid stops changing: the plan at the returned
-    duration then peaks at the budget to rounding, unless a joint limit binds.
+    grid of the scaled duration until the plan asks for its own duration: it then peaks at
+    the budget to rounding, unless a joint limit binds.  (A bang-bang sample on the switch
+    can take either sign of acceleration from one grid to the next: the shortest duration
+    tried that kept its own limits is returned.)
     """
     force = as_positive('max_shaking_force', max_shaking_force)
     if profile in SEARCHED_PROFILES:
         return _searched_timing(robot, start, goal, force, payload, profile, rate)
-    plan = plan_unchecked(robot, start, goal, REFERENCE_DURATION, payload, profile, rate)
-    _check_moves(plan, start, goal)
-    previous = None
+    duration, passing = REFERENCE_DURATION, {}
     for _ in range(GRID_ITERATIONS):
+        plan = plan_unchecked(robot, start, goal, duration, payload, profile, rate)
+        _check_moves(plan, start, goal)
         durations = _limit_durations(robot, plan, profile)
         durations[FORCE_LIMIT] = force_duration(plan, force)
-        duration = max(durations.values())
-        _check_duration(duration, durations, force, profile)
-        if len(sample_times(duration, rate)) == len(plan.t):
+        needed = max(durations.values())
+        _check_duration(needed, durations, force, profile)
+        if needed <= duration * (1.0 + AGREEMENT):
+            passing[duration] = durations
+        if abs(needed - duration) <= AGREEMENT * duration:
             break
-        previous, plan = duration, plan_unchecked(robot, start, goal, duration, payload,
-                                                  profile, rate)
-    else:  # the duration sits on a change of sample count: the longer of the two passes
-        duration = max(duration, previous)
+        duration = needed
+    if not passing:  # every grid tried wanted a little more than it had: take the most
+        passing[max(duration, needed)] = durations
+    duration = min(passing)
+    durations = passing[duration]
     return BudgetTiming(float(duration), max(durations, key=durations.get), durations)
 
 

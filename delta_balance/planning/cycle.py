@@ -1,0 +1,256 @@
+"""
+Pick-and-place cycles at a shaking-force budget: how many picks per minute.
+
+A cycle repeats: dwell at the pick (the gripper closes), the arch to the place carrying the
+object, wait for the frame to settle, dwell at the place (the gripper opens), the arch back
+empty, wait for the frame to settle.  Each arch is planned by one *row*: a planner profile
+in segments (rest to rest at the corners, each at its shortest duration under the budget),
+Ruckig segments, or the blended arch timed by toppra.  Cycle time = motion + dwell + settle.
+"""
+
+from dataclasses import dataclass
+import math
+
+from delta_balance.model.description import check_payload
+from delta_balance.planning.arch import CornerPath, make_arch
+from delta_balance.planning.jerk_limited import ruckig_budget_plan
+from delta_balance.planning.planner import as_positive, plan_move, PlanningError, PROFILES
+from delta_balance.planning.topp import time_optimal_plan
+import numpy as np
+
+DWELL = 0.05  # s the gripper needs to close or open
+CLEARANCE = 0.005  # m the blended arch may stray from the gate path
+JERK = 2000.0  # m/s^3, the jerk limit of the jerk-limited Ruckig row
+
+
+def _segments(profile):
+    def plan_arch(robot, arch, payload, force, rate, clearance):
+        return tuple(plan_move(robot, start, goal, payload=payload, profile=profile, rate=rate,
+                               max_shaking_force=force) for start, goal in arch.segments)
+    return plan_arch
+
+
+def _ruckig(jerk):
+    def plan_arch(robot, arch, payload, force, rate, clearance):
+        return tuple(ruckig_budget_plan(robot, start, goal, force, jerk, payload, rate,
+                                        profile=f'ruckig_{jerk:g}')
+                     for start, goal in arch.segments)
+    return plan_arch
+
+
+def _blended(robot, arch, payload, force, rate, clearance):
+    return (time_optimal_plan(robot, CornerPath(arch.corners, clearance), payload, force, rate),)
+
+
+# Rows planned in segments by a planner profile; one not in planner.PROFILES (com_shaped
+# until it lands) is left out by rows().
+SEGMENT_PROFILES = ('platform_quintic', 'platform_bangbang', 'com_bangbang', 'com_shaped')
+# Every row that a cycle can be planned with, in the order of the tables.
+ROWS = {
+    'platform_quintic': _segments('platform_quintic'),
+    'platform_bangbang': _segments('platform_bangbang'),
+    'ruckig': _ruckig(math.inf),
+    f'ruckig_jerk{JERK:g}': _ruckig(JERK),
+    'com_bangbang': _segments('com_bangbang'),
+    'com_shaped': _segments('com_shaped'),
+    'blended': _blended,
+}
+ROW_NOTES = {
+    'platform_quintic': 'platform straight, quintic, in segments',
+    'platform_bangbang': 'platform straight, bang-bang, in segments',
+    'ruckig': 'platform straight, Ruckig, jerk unbounded, in segments',
+    f'ruckig_jerk{JERK:g}': f'platform straight, Ruckig, jerk <= {JERK:g} m/s^3, in segments',
+    'com_bangbang': 'CoM straight, bang-bang, in segments',
+    'com_shaped': 'CoM straight, frame-shaped law, in segments',
+    'blended': 'one smooth platform path, toppra least time',
+}
+
+
+def rows():
+    """Return the rows available now, in table order (a segment row needs its profile)."""
+    return tuple(row for row in ROWS if row not in SEGMENT_PROFILES or row in PROFILES)
+
+
+@dataclass(frozen=True)
+class Settling:
+    """What the frame does after a move: ``time`` (s) to settle, ``residual`` amplitude (m)."""
+
+    time: float
+    residual: float = None
+
+
+def no_settling(t, force):
+    """Settle as a robot without a frame does: nothing to wait for."""
+    return Settling(0.0)
+
+
+def frame_settling(robot):
+    """
+    Return the settle function of ``robot``'s frame: (t, force) of a move -> Settling.
+
+    ``force`` (N, 3) is what the robot puts on its frame, weight excluded, at times ``t``; the
+    time counts from the end of that history until the frame's predicted envelope is below
+    its settle_tolerance, and the residual is the worst mode's (frequency uncertainty
+    included).  Without a frame, :func:`no_settling`.
+    """
+    frame = getattr(robot, 'frame', None)
+    if frame is None:
+        return no_settling
+    # The frame response lands with the frame description (model/frame_response.py).
+    from delta_balance.model.frame_response import frame_figures
+
+    def settle(t, force):
+        figures = frame_figures(frame, t, force)
+        return Settling(float(figures['frame_settling_time']),
+                        float(figures['frame_worst_residual_amplitude']))
+    return settle
+
+
+@dataclass(frozen=True)
+class ArchMove:
+    """One arch, its plans in order (rest to rest each), what it carries and what it leaves."""
+
+    plans: tuple
+    payload: float
+    settling: Settling
+
+    @property
+    def motion_time(self):
+        return float(sum(plan.duration for plan in self.plans))
+
+    @property
+    def peak_shaking_force(self):
+        return max(plan.peak_shaking_force for plan in self.plans)
+
+    def force_history(self):
+        return force_history(self.plans)
+
+
+def force_history(plans):
+    """Join the plans' times (N,), from the first one's start, and forces on the frame (N, 3)."""
+    starts = np.cumsum([0.0] + [plan.duration for plan in plans[:-1]])
+    # where two plans meet, the later one's first sample stands for the instant
+    keep = [slice(0, -1)] * (len(plans) - 1) + [slice(None)]
+    t = np.concatenate([plan.t[part] + start for plan, start, part in zip(plans, starts, keep)])
+    force = np.concatenate([plan.shaking_force[part] for plan, part in zip(plans, keep)])
+    return t, force
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A part of a cycle from ``start`` (s): a plan, or a wait at rest (``plan`` None)."""
+
+    name: str
+    start: float
+    duration: float
+    payload: float
+    plan: object = None
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """
+    One period of a pick-and-place cycle planned by ``row``, starting at the pick.
+
+    ``carry`` goes from the pick to the place with the object, ``back`` returns empty;
+    ``approach`` (or None) brings the robot from where it was to the pick, once.
+    """
+
+    row: str
+    dwell: float
+    max_shaking_force: float
+    carry: ArchMove
+    back: ArchMove
+    approach: ArchMove = None
+
+    @property
+    def motion_time(self):
+        return self.carry.motion_time + self.back.motion_time
+
+    @property
+    def settle_time(self):
+        return self.carry.settling.time + self.back.settling.time
+
+    @property
+    def cycle_time(self):
+        return self.motion_time + self.settle_time + 2.0 * self.dwell
+
+    @property
+    def cycles_per_minute(self):
+        return 60.0 / self.cycle_time
+
+    @property
+    def peak_shaking_force(self):
+        return max(self.carry.peak_shaking_force, self.back.peak_shaking_force)
+
+    @property
+    def pick_residual(self):
+        """Residual amplitude of the frame on arrival at the pick (m), None without a frame."""
+        return self.back.settling.residual
+
+    @property
+    def place_residual(self):
+        return self.carry.settling.residual
+
+    def stages(self):
+        """Return the period as Stages: dwell, carry, settle, dwell, back, settle."""
+        stages, clock = [], 0.0
+        parts = (('dwell at pick', self.dwell, 0.0, None), self.carry,
+                 ('settle at place', self.carry.settling.time, self.carry.payload, None),
+                 ('dwell at place', self.dwell, self.carry.payload, None), self.back,
+                 ('settle at pick', self.back.settling.time, 0.0, None))
+        for part in parts:
+            if isinstance(part, ArchMove):
+                name = 'carry' if part is self.carry else 'back'
+                entries = [(f'{name} {index + 1}', plan.duration, part.payload, plan)
+                           for index, plan in enumerate(part.plans)]
+            else:
+                entries = [part]
+            for name, duration, payload, plan in entries:
+                stages.append(Stage(name, clock, float(duration), float(payload), plan))
+                clock += duration
+        return tuple(stages)
+
+    def summary(self):
+        """Return the row's scalar figures, JSON-ready."""
+        return {'profile': self.row, 'motion_time': self.motion_time,
+                'settle_time': self.settle_time, 'cycle_time': self.cycle_time,
+                'cycles_per_minute': self.cycles_per_minute,
+                'peak_shaking_force': self.peak_shaking_force,
+                'pick_residual': self.pick_residual, 'place_residual': self.place_residual}
+
+
+def plan_arch(robot, arch, payload, max_shaking_force, row='com_bangbang', rate=1000.0,
+              clearance=CLEARANCE, settle=None):
+    """Plan one arch by ``row`` carrying ``payload`` kg; ``settle`` as in plan_cycle."""
+    if row not in rows():
+        raise PlanningError(f'unknown cycle row {row!r}; known: {", ".join(rows())}')
+    check_payload(robot, payload)
+    plans = ROWS[row](robot, arch, payload, max_shaking_force, rate, clearance)
+    settle = frame_settling(robot) if settle is None else settle
+    return ArchMove(plans, float(payload), settle(*force_history(plans)))
+
+
+def plan_cycle(robot, pick, place, lift, object_mass, max_shaking_force, row='com_bangbang',
+               dwell=DWELL, start=None, rate=1000.0, clearance=CLEARANCE, settle=None):
+    """
+    Plan the cycle pick -> place -> pick by ``row`` under ``max_shaking_force`` (N).
+
+    The carry arch is planned with ``object_mass`` kg on the platform, the way back empty;
+    with ``start`` (a platform position, m) an empty approach arch over the same lift brings
+    the robot to the pick first.  ``settle`` (t, force) -> Settling predicts the frame's
+    settling after an arch (default: :func:`frame_settling` of the robot).
+    """
+    arch = make_arch(robot, pick, place, lift)
+    check_payload(robot, object_mass)
+    dwell = 0.0 if dwell == 0 else as_positive('dwell', dwell)
+    as_positive('clearance', clearance)
+    force = as_positive('max_shaking_force', max_shaking_force)
+    options = {'max_shaking_force': force, 'row': row, 'rate': rate, 'clearance': clearance,
+               'settle': settle}
+    carry = plan_arch(robot, arch, object_mass, **options)
+    back = plan_arch(robot, arch.backwards(), 0.0, **options)
+    approach = None
+    if start is not None and not np.allclose(start, arch.pick, rtol=0.0, atol=1e-9):
+        approach = plan_arch(robot, make_arch(robot, start, arch.pick, lift), 0.0, **options)
+    return Cycle(row, float(dwell), force, carry, back, approach)

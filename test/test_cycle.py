@@ -1,0 +1,209 @@
+"""Arch moves and pick-and-place cycles at a shaking-force budget, and the light robot."""
+
+from dataclasses import replace
+import math
+
+from delta_balance import load_robot, plan_move, PlanningError, RobotDescriptionError
+from delta_balance.model.description import config_directory
+from delta_balance.planning.arch import CornerPath, distance_to_polyline, make_arch
+from delta_balance.planning.cycle import (frame_settling, no_settling, plan_arch, plan_cycle,
+                                          rows, Settling)
+from delta_balance.planning.jerk_limited import ruckig_budget_plan
+from delta_balance.planning.topp import time_optimal_plan
+import numpy as np
+import pytest
+
+FORCE = 1000.0
+LIFT = 0.025
+OBJECT = 2.0
+
+
+@pytest.fixture(scope='module')
+def ends(robot):
+    """Pick and place of the standard cycle: 305 mm apart at home height, about home."""
+    across = np.array([0.1525, 0.0, 0.0])
+    return robot.home - across, robot.home + across
+
+
+@pytest.fixture(scope='module')
+def cycles(robot, ends):
+    return {row: plan_cycle(robot, *ends, LIFT, OBJECT, FORCE, row) for row in rows()}
+
+
+def bangbang_duration(plan, force=FORCE):
+    """2 sqrt(M |dS| / F): the least time of any rest-to-rest CoM move under the budget."""
+    displacement = np.linalg.norm(plan.com_positions[-1] - plan.com_positions[0])
+    return 2.0 * math.sqrt(plan.moving_mass * displacement / force)
+
+
+@pytest.mark.parametrize('start, goal', [
+    ((0.0, 0.0, -1.0), (0.0, 0.0, -0.9)),  # on the axis, where the CoM moves straight too
+    ((0.0, 0.0, -1.0), (0.3, 0.2, -0.9)),  # the paper's move: the CoM path bends a little
+])
+@pytest.mark.parametrize('payload', [0.0, 4.0])
+def test_toppra_on_a_straight_line_is_the_bangbang(robot, start, goal, payload):
+    plan = time_optimal_plan(robot, CornerPath([start, goal]), payload, FORCE)
+    assert plan.duration == pytest.approx(bangbang_duration(plan), rel=5e-3)
+    assert plan.duration >= bangbang_duration(plan) * (1 - 1e-6)  # nothing beats it
+    assert plan.peak_shaking_force <= FORCE * (1 + 1e-6)
+
+
+def test_the_corner_path_is_its_derivatives_and_keeps_its_clearance(robot, ends):
+    corners = make_arch(robot, *ends, LIFT).corners
+    path = CornerPath(corners, 0.005)
+    s = np.linspace(0.0, path.length, 200001)
+    step = s[1] - s[0]
+    position, tangent, curvature = (path(s, order) for order in range(3))
+    assert position[[0, -1]] == pytest.approx(corners[[0, -1]], abs=1e-12)
+    assert np.abs(np.diff(position, axis=0) / step - (tangent[1:] + tangent[:-1]) / 2).max() \
+        < 1e-4
+    for edge in path.breaks[1:-1]:  # position and tangent are continuous where pieces meet
+        for order in (0, 1):
+            assert path(edge - 1e-12, order) == pytest.approx(path(edge + 1e-12, order),
+                                                              abs=1e-9)
+    smooth = np.ones(len(s) - 1, dtype=bool)
+    for edge in path.breaks:  # the curvature steps where an arc meets a line
+        smooth &= np.abs(s[:-1] - edge) > 2 * step
+    assert np.abs(np.diff(tangent, axis=0) / step - curvature[:-1])[smooth].max() < 1e-2
+    distance = distance_to_polyline(position, corners)
+    assert distance.max() == pytest.approx(0.005, rel=1e-3)  # the clearance is used, not more
+    assert path.length < np.linalg.norm(np.diff(corners, axis=0), axis=1).sum()
+
+
+@pytest.mark.parametrize('clearance', [0.002, 0.005])
+def test_the_blended_arch_keeps_clearance_heights_and_budget(robot, ends, clearance):
+    arch = make_arch(robot, *ends, LIFT)
+    move = plan_arch(robot, arch, OBJECT, FORCE, 'blended', clearance=clearance)
+    (plan,) = move.plans
+    assert distance_to_polyline(plan.platform_positions, arch.corners).max() \
+        <= clearance + 1e-9
+    assert plan.platform_positions[:, 2].min() >= min(ends[0][2], ends[1][2]) - 1e-9
+    assert plan.platform_positions[[0, -1]] == pytest.approx(arch.corners[[0, -1]], abs=1e-9)
+    assert np.abs(plan.platform_velocities[[0, -1]]).max() < 1e-9
+    assert plan.peak_shaking_force <= FORCE * 1.005
+    segments = plan_arch(robot, arch, OBJECT, FORCE, 'com_bangbang')
+    assert move.motion_time < segments.motion_time
+
+
+def test_every_row_keeps_the_budget(cycles):
+    assert set(cycles) >= {'platform_quintic', 'platform_bangbang', 'ruckig', 'com_bangbang',
+                           'blended'}
+    for row, cycle in cycles.items():
+        assert cycle.peak_shaking_force <= FORCE * 1.005, row
+
+
+def test_com_bangbang_segments_take_the_bangbang_durations(cycles):
+    for move in (cycles['com_bangbang'].carry, cycles['com_bangbang'].back):
+        assert len(move.plans) == 3
+        for plan in move.plans:
+            assert plan.duration == pytest.approx(bangbang_duration(plan), rel=1e-12)
+
+
+def test_the_blended_cycle_is_the_fastest(cycles):
+    fastest = min(cycles, key=lambda row: cycles[row].cycle_time)
+    assert fastest == 'blended'
+    assert cycles['com_bangbang'].cycles_per_minute > cycles['platform_quintic'] \
+        .cycles_per_minute
+
+
+def test_what_each_arch_carries(robot, cycles):
+    empty = plan_move(robot, robot.home, robot.home + [0, 0, 0.01], 0.1).moving_mass
+    for row, cycle in cycles.items():
+        assert all(plan.payload == OBJECT for plan in cycle.carry.plans), row
+        assert all(plan.payload == 0.0 for plan in cycle.back.plans), row
+        assert all(plan.moving_mass == pytest.approx(empty + OBJECT) for plan in
+                   cycle.carry.plans)
+        # the carry goes pick -> place, the way back place -> pick
+        assert cycle.carry.plans[0].platform_positions[0] == pytest.approx(
+            cycle.back.plans[-1].platform_positions[-1], abs=1e-9)
+        carried = [stage.payload for stage in cycle.stages() if stage.name.startswith('carry')]
+        assert carried and set(carried) == {OBJECT}
+
+
+def test_ruckig_without_a_jerk_limit_is_the_platform_bangbang(robot, ends):
+    start, goal = ends[0] + [0, 0, LIFT], ends[1] + [0, 0, LIFT]
+    plan = ruckig_budget_plan(robot, start, goal, FORCE, math.inf, OBJECT)
+    bangbang = plan_move(robot, start, goal, payload=OBJECT, profile='platform_bangbang',
+                         max_shaking_force=FORCE)
+    assert plan.duration == pytest.approx(bangbang.duration, rel=1e-3)
+    assert plan.peak_shaking_force == pytest.approx(FORCE, rel=1e-6)
+
+
+def test_ruckig_keeps_its_jerk_limit(robot, ends):
+    start, goal = ends[0], ends[0] + [0, 0, LIFT]
+    plan = ruckig_budget_plan(robot, start, goal, FORCE, 2000.0, OBJECT, rate=20000.0)
+    jerk = np.diff(plan.platform_accelerations, axis=0) / np.diff(plan.t)[:, None]
+    assert np.linalg.norm(jerk, axis=1).max() <= 2000.0 * (1 + 1e-6)
+    assert plan.peak_shaking_force <= FORCE * (1 + 1e-6)
+    assert plan.platform_positions[-1] == pytest.approx(goal, abs=1e-9)
+
+
+def test_settling_waits_count_and_see_each_arch_s_force(robot, ends):
+    seen = []
+
+    def settle(t, force):  # a stand-in for the frame response: 1 ms per 100 N of peak force
+        seen.append((t, force))
+        return Settling(1e-5 * np.linalg.norm(force, axis=1).max(), 1e-4)
+
+    cycle = plan_cycle(robot, *ends, LIFT, OBJECT, FORCE, 'com_bangbang', dwell=0.03,
+                       settle=settle)
+    assert len(seen) == 2
+    for (t, force), move in zip(seen, (cycle.carry, cycle.back)):
+        assert t[0] == 0.0 and t[-1] == pytest.approx(move.motion_time, rel=1e-12)
+        assert np.all(np.diff(t) > 0)
+        assert np.linalg.norm(force, axis=1).max() == pytest.approx(move.peak_shaking_force)
+    assert cycle.settle_time == pytest.approx(2 * 1e-5 * FORCE)
+    assert cycle.cycle_time == pytest.approx(cycle.motion_time + 0.06 + cycle.settle_time)
+    assert cycle.pick_residual == cycle.place_residual == 1e-4
+    stages = cycle.stages()
+    assert stages[-1].start + stages[-1].duration == pytest.approx(cycle.cycle_time)
+
+
+def test_a_robot_without_a_frame_does_not_settle(robot):
+    assert frame_settling(robot) is no_settling
+
+
+def test_the_approach_is_planned_empty_from_where_the_robot_is(robot, ends):
+    cycle = plan_cycle(robot, *ends, LIFT, OBJECT, FORCE, 'platform_bangbang',
+                       start=robot.home)
+    assert cycle.approach.payload == 0.0
+    assert cycle.approach.plans[0].platform_positions[0] == pytest.approx(robot.home)
+    assert cycle.approach.plans[-1].platform_positions[-1] == pytest.approx(ends[0])
+
+
+@pytest.mark.parametrize('change, words', [
+    ({'pick': (2.0, 0.0, -1.0)}, 'pick .* leaves the workspace'),
+    ({'pick': (math.nan, 0.0, -1.0)}, 'pick .* must be finite'),
+    ({'place': 'near'}, 'place .* must be three numbers'),
+    ({'lift': 0.0}, 'lift 0.0 must be'),
+    ({'lift': -0.01}, 'lift -0.01 must be'),
+    ({'lift': math.inf}, 'lift inf must be'),
+    ({'lift': 1.2}, 'the arch .* over a lift of 1.2 m leaves the joint range'),
+    ({'object_mass': -1.0}, 'payload -1.0 kg is outside'),
+    ({'object_mass': 11.0}, 'payload 11.0 kg is outside'),
+    ({'max_shaking_force': math.nan}, 'max_shaking_force nan must be'),
+    ({'dwell': -0.1}, 'dwell -0.1 must be'),
+    ({'row': 'teleport'}, "unknown cycle row 'teleport'"),
+])
+def test_refusals(robot, ends, change, words):
+    arguments = {'pick': ends[0], 'place': ends[1], 'lift': LIFT, 'object_mass': OBJECT,
+                 'max_shaking_force': FORCE, 'row': 'platform_bangbang', 'dwell': 0.05}
+    arguments.update(change)
+    with pytest.raises((PlanningError, RobotDescriptionError), match=words):
+        plan_cycle(robot, **arguments)
+
+
+def test_an_arch_beyond_reach_is_refused(robot, ends):
+    loose = replace(robot, position_min=-3.2, position_max=3.2)  # only the reach can refuse
+    with pytest.raises(PlanningError, match='lift of 3 m leaves the workspace: platform '
+                                            r'position \[-0.1525, 0.0, '):
+        make_arch(loose, *ends, 3.0)
+
+
+@pytest.mark.parametrize('profile, force', [('platform_quintic', 137.7),
+                                            ('platform_bangbang', 103.5),
+                                            ('com_bangbang', 91.9)])
+def test_the_light_robot_gives_the_issue_s_figures(profile, force):
+    light = load_robot(config_directory() / 'light_delta.yaml')
+    plan = plan_move(light, (0.0, 0.0, -0.7), (0.15, 0.1, -0.65), 0.1, profile=profile)
+    assert plan.peak_shaking_force == pytest.approx(force, abs=0.05)
