@@ -12,7 +12,7 @@ import sys
 
 from delta_balance.errors import DeltaBalanceError
 
-COMMANDS = ('plan', 'compare', 'analyze', 'render', 'demo')
+COMMANDS = ('plan', 'compare', 'cycle', 'analyze', 'render', 'demo')
 
 
 def build_parser():

@@ -1,6 +1,7 @@
 """Arch moves and pick-and-place cycles at a shaking-force budget, and the light robot."""
 
 from dataclasses import replace
+import json
 import math
 
 from delta_balance import load_robot, plan_move, PlanningError, RobotDescriptionError
@@ -207,3 +208,35 @@ def test_the_light_robot_gives_the_issue_s_figures(profile, force):
     light = load_robot(config_directory() / 'light_delta.yaml')
     plan = plan_move(light, (0.0, 0.0, -0.7), (0.15, 0.1, -0.65), 0.1, profile=profile)
     assert plan.peak_shaking_force == pytest.approx(force, abs=0.05)
+
+
+def test_the_simulated_cycle_carries_the_object_as_planned(robot, cycles):
+    from delta_balance.sim.cycle import simulate_cycle
+
+    cycle = cycles['platform_quintic']
+    run = simulate_cycle(robot, cycle)
+    for stage in cycle.stages():
+        inside = (run.t >= stage.start + 1e-3) & (run.t < stage.start + stage.duration - 1e-3)
+        assert np.all(run.payloads[inside] == stage.payload), stage.name
+        if stage.plan is None and inside.any():  # at rest: the weight out is what rides
+            assert np.abs(run.shaking_force[inside]).max() < 2.0, stage.name
+    # the quintic is smooth enough for the servo: the simulator measures the model's peak
+    assert run.peak_shaking_force == pytest.approx(cycle.peak_shaking_force, rel=5e-3)
+    assert run.cycle_time >= cycle.cycle_time
+    assert run.worst_residual is None  # on the force plate
+
+
+def test_the_cycle_command(capsys):
+    from delta_balance.cli import main
+
+    assert main(['cycle', '--profiles', 'com_bangbang,blended', '--json']) in (0, None)
+    table = json.loads(capsys.readouterr().out)
+    assert [row['profile'] for row in table] == ['com_bangbang', 'blended']
+    assert table[1]['cycle_time'] < table[0]['cycle_time']
+    for row in table:
+        assert row['cycles_per_minute'] == pytest.approx(60 / row['cycle_time'])
+        assert row['peak_shaking_force'] <= FORCE * 1.005
+    with pytest.raises(SystemExit) as refused:
+        main(['cycle', '--lift', '-0.01'])
+    assert refused.value.code == 2
+    assert 'lift -0.01 must be' in capsys.readouterr().err

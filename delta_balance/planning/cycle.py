@@ -195,9 +195,10 @@ class Cycle:
     def stages(self):
         """Return the period as Stages: dwell, carry, settle, dwell, back, settle."""
         stages, clock = [], 0.0
-        parts = (('dwell at pick', self.dwell, 0.0, None), self.carry,
+        # the gripper holds the object from its closing at the pick to its opening at the place
+        parts = (('dwell at pick', self.dwell, self.carry.payload, None), self.carry,
                  ('settle at place', self.carry.settling.time, self.carry.payload, None),
-                 ('dwell at place', self.dwell, self.carry.payload, None), self.back,
+                 ('dwell at place', self.dwell, 0.0, None), self.back,
                  ('settle at pick', self.back.settling.time, 0.0, None))
         for part in parts:
             if isinstance(part, ArchMove):

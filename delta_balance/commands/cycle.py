@@ -1,0 +1,104 @@
+"""
+Time pick-and-place cycles at a shaking-force budget: how many picks per minute, per profile.
+
+The cycle lifts off the pick, moves across, sets down at the place (the gripper dwells at
+both), then returns empty.  Default: the standard cycle, 25 mm up, 305 mm across and 25 mm
+down, pick and place at home height on either side of home, a 2 kg object and a 1,000 N
+budget.  Each row plans both arches its way (see the notes under the table); with --sim
+every row is also run in the PyBullet simulator, the object put on and taken off as planned.
+"""
+
+import json
+import sys
+
+from delta_balance.cli import point, positive_float
+from delta_balance.model.description import load_robot
+from delta_balance.planning.cycle import CLEARANCE, DWELL, plan_cycle, ROW_NOTES, rows
+import numpy as np
+
+ACROSS = 0.305  # m between the pick and the place of the standard cycle
+LIFT = 0.025  # m
+OBJECT_MASS = 2.0  # kg
+BUDGET = 1000.0  # N
+# (title, key, width, format) of each column; residuals and sim columns may be None
+COLUMNS = (('profile', 'profile', 17, ''), ('motion s', 'motion_time', 8, '.4f'),
+           ('settle s', 'settle_time', 8, '.4f'), ('cycle s', 'cycle_time', 7, '.4f'),
+           ('cycles/min', 'cycles_per_minute', 10, '.1f'),
+           ('peak F N', 'peak_shaking_force', 8, '.1f'),
+           ('pick res. m', 'pick_residual', 11, '.2e'),
+           ('place res. m', 'place_residual', 12, '.2e'))
+SIM_COLUMNS = (('sim cycle s', 'sim_cycle_time', 11, '.4f'),
+               ('sim F N', 'sim_peak_shaking_force', 8, '.1f'),
+               ('sim res. m', 'sim_worst_residual', 10, '.2e'))
+
+
+def add_arguments(parser):
+    parser.add_argument('--pick', type=point, metavar='X,Y,Z',
+                        help=f'pick point, m (default: home - ({ACROSS / 2:g}, 0, 0))')
+    parser.add_argument('--place', type=point, metavar='X,Y,Z',
+                        help=f'place point, m (default: home + ({ACROSS / 2:g}, 0, 0))')
+    parser.add_argument('--lift', type=float, default=LIFT, metavar='M',
+                        help=f'height of the lift and of the set-down, m (default {LIFT:g})')
+    parser.add_argument('--object-mass', type=float, default=OBJECT_MASS, metavar='KG',
+                        help=f'mass carried from pick to place, kg (default {OBJECT_MASS:g})')
+    parser.add_argument('--max-shaking-force', type=float, default=BUDGET, metavar='N',
+                        help=f'shaking-force budget, N (default {BUDGET:g})')
+    parser.add_argument('--profiles', type=_names, default=None, metavar='A,B,...',
+                        help=f'rows to plan (default all: {",".join(rows())})')
+    parser.add_argument('--dwell', type=float, default=DWELL, metavar='S',
+                        help=f'gripper time at the pick and at the place, s (default {DWELL:g})')
+    parser.add_argument('--clearance', type=float, default=CLEARANCE, metavar='M',
+                        help='how far the blended arch may stray from the gate path, m '
+                             f'(default {CLEARANCE:g})')
+    parser.add_argument('--robot', metavar='FILE', help='robot description YAML '
+                        '(default: the built-in paper robot)')
+    parser.add_argument('--rate', type=positive_float, default=1000.0, metavar='HZ',
+                        help='planning and simulation rate, Hz (default 1000)')
+    parser.add_argument('--sim', action='store_true',
+                        help='also run every row in the PyBullet simulator')
+    parser.add_argument('--json', action='store_true', help='print a JSON list of rows')
+
+
+def run(args):
+    robot = load_robot(args.robot)
+    across = np.array([ACROSS / 2.0, 0.0, 0.0])
+    pick = robot.home - across if args.pick is None else args.pick
+    place = robot.home + across if args.place is None else args.place
+    names = rows() if args.profiles is None else args.profiles
+    cycles = [plan_cycle(robot, pick, place, args.lift, args.object_mass,
+                         args.max_shaking_force, row=name, dwell=args.dwell, rate=args.rate,
+                         clearance=args.clearance) for name in names]
+    table = [cycle.summary() for cycle in cycles]
+    if args.sim:
+        from delta_balance.sim.cycle import simulate_cycle
+
+        for index, (cycle, row) in enumerate(zip(cycles, table)):
+            print(f'simulating {cycle.row} ({index + 1}/{len(cycles)}, '
+                  f'{cycle.cycle_time:.3f} s of cycle)...', file=sys.stderr, flush=True)
+            measured = simulate_cycle(robot, cycle, rate=args.rate,
+                                      frame=getattr(robot, 'frame', None))
+            row.update(sim_cycle_time=measured.cycle_time,
+                       sim_peak_shaking_force=measured.peak_shaking_force,
+                       sim_worst_residual=measured.worst_residual)
+    if args.json:
+        print(json.dumps(table))
+        return
+    print(f'Cycle of {robot.name}: pick {np.round(pick, 4).tolist()} -> place '
+          f'{np.round(place, 4).tolist()} m over {args.lift:g} m, {args.object_mass:g} kg '
+          f'object, budget {args.max_shaking_force:g} N, dwell {args.dwell:g} s'
+          + ('' if getattr(robot, 'frame', None) is not None else ', no frame (no settling)'))
+    columns = COLUMNS + (SIM_COLUMNS if args.sim else ())
+    print('  ' + ' '.join(f'{title:{"<" if not style else ">"}{width}s}'
+                          for title, _, width, style in columns))
+    for row in table:
+        cells = []
+        for _, key, width, style in columns:
+            text = '-' if row[key] is None else format(row[key], style)
+            cells.append(f'{text:{"<" if not style else ">"}{width}s}')
+        print('  ' + ' '.join(cells))
+    for name in names:
+        print(f'  {name}: {ROW_NOTES[name]}')
+
+
+def _names(text):
+    return [name.strip() for name in text.split(',') if name.strip()]

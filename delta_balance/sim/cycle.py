@@ -1,0 +1,144 @@
+"""
+simulate_cycle(): one period of a pick-and-place cycle on the simulated robot.
+
+The servo follows the cycle's stages joined into one joint trajectory; the object is put on
+the platform (DeltaSim.set_payload) when the carry starts and taken off when the way back
+starts, as planned.  The shaking force is the measured base force minus the weight of what
+rides at that step.  On arrival at the place and at the pick the run measures how long the
+platform takes to stay within ARRIVAL_TOLERANCE of its target and, on a compliant frame, the
+residual vibration: the measured cycle time waits for whichever is later, the plan's
+settling or the platform.
+"""
+
+from dataclasses import dataclass
+import math
+
+from delta_balance.model.description import GRAVITY
+from delta_balance.model.dynamics import peak_magnitude
+from delta_balance.planning.trajectory import make_trajectory
+from delta_balance.sim.frame import FrameMotion
+from delta_balance.sim.run import SETTLE_TIME
+from delta_balance.sim.simulator import DeltaSim
+import numpy as np
+
+ARRIVAL_TOLERANCE = 1e-4  # m: the platform is steady at a pick or place within this
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """
+    What the simulator saw on arrival at ``name`` ('place', 'pick'), times from the period start.
+
+    ``steady_after`` (s after the planned arrival) is when the platform stays within
+    ARRIVAL_TOLERANCE of its target; ``residual`` the frame's worst mode amplitude (m, None
+    on the force plate).
+    """
+
+    name: str
+    time: float
+    steady_after: float
+    residual: float = None
+
+
+@dataclass(frozen=True)
+class CycleRun:
+    """
+    A simulated cycle period, one row per servo step at times ``t`` (s from the pick).
+
+    ``shaking_force`` (N, 3), N; ``payloads`` (N,), kg, what the platform carried.
+    """
+
+    cycle: object
+    t: np.ndarray
+    shaking_force: np.ndarray
+    payloads: np.ndarray
+    arrivals: tuple
+
+    @property
+    def peak_shaking_force(self):
+        return peak_magnitude(self.shaking_force)
+
+    @property
+    def cycle_time(self):
+        """The plan's cycle time with each settling wait made as long as the platform needed."""
+        waits = {'place': self.cycle.carry.settling.time, 'pick': self.cycle.back.settling.time}
+        return self.cycle.cycle_time + sum(max(0.0, arrival.steady_after - waits[arrival.name])
+                                           for arrival in self.arrivals)
+
+    @property
+    def worst_residual(self):
+        """Largest frame residual on arrival (m), None on the force plate."""
+        residuals = [arrival.residual for arrival in self.arrivals if arrival.residual is not None]
+        return max(residuals) if residuals else None
+
+
+def simulate_cycle(robot, cycle, rate=1000.0, frame=None):
+    """Run one period of ``cycle`` (from the pick, at rest) on ``robot``; see the module doc."""
+    stages = cycle.stages()
+    trajectory = _joint_trajectory(robot, stages)
+    steps = math.ceil(cycle.cycle_time * rate - 1e-9)
+    commands = trajectory.sample(np.arange(steps + 1) / rate)[0]
+    velocity_commands = np.diff(commands, axis=0) * rate
+    loads = {}
+    for stage in stages:  # the payload changes at the start of a stage, at rest
+        loads[round(stage.start * rate)] = stage.payload  # of empty stages, the last one
+    forces, platform, displacements, payloads = [], [], [], []
+    with DeltaSim(robot, payload=stages[0].payload, rate=rate, frame=frame) as sim:
+        sim.reset(commands[0])
+        for _ in range(max(1, round(SETTLE_TIME * rate))):
+            state = sim.step(commands[0], np.zeros(3))
+        for step, (position, velocity) in enumerate(zip(commands[:-1], velocity_commands)):
+            if loads.get(step, sim.payload) != sim.payload:
+                sim.set_payload(loads[step])
+            state = sim.step(position, velocity)
+            forces.append(state.base_force - sim.link_masses.sum() * GRAVITY)
+            payloads.append(sim.payload)
+            platform.append(state.platform_position)
+            displacements.append(state.frame_displacement)
+        modes = None if sim.frame is None else sim.frame.modes
+    t = np.arange(steps) / rate
+    arrivals = tuple(_arrival(name, stages, np.array(platform), np.array(displacements), modes,
+                              rate)
+                     for name in ('place', 'pick'))
+    return CycleRun(cycle, t, np.array(forces), np.array(payloads), arrivals)
+
+
+def _joint_trajectory(robot, stages):
+    """The moves of ``stages`` as one joint trajectory; at rest between them."""
+    times, columns = [], [[], [], []]
+    for stage in stages:
+        if stage.plan is None:
+            continue
+        plan = stage.plan
+        accelerations = plan.joint_accelerations.copy()
+        accelerations[[0, -1]] = 0.0  # rest points: a wait between moves holds still
+        first = 1 if times and abs(times[-1][-1] - stage.start) < 1e-12 else 0
+        times.append(stage.start + plan.t[first:])
+        for column, values in zip(columns, (plan.joint_positions, plan.joint_velocities,
+                                            accelerations)):
+            column.append(values[first:])
+    return make_trajectory(robot, robot.joint_names, np.concatenate(times),
+                           *(np.concatenate(column) for column in columns))
+
+
+def _arrival(name, stages, platform, displacements, modes, rate):
+    """Measure the arrival at ``name`` between the end of its move and the next move."""
+    move = 'carry' if name == 'place' else 'back'
+    moves = [stage for stage in stages if stage.plan is not None]
+    last = max(index for index, stage in enumerate(moves) if stage.name.startswith(move))
+    arrival = moves[last].start + moves[last].duration
+    window_end = moves[last + 1].start if last + 1 < len(moves) else len(platform) / rate
+    rows = slice(math.floor(arrival * rate), math.ceil(window_end * rate - 1e-9))
+    target = moves[last].plan.platform_positions[-1]
+    offsets = 0.0 if modes is None else displacements @ np.array([mode.direction
+                                                                  for mode in modes])
+    away = np.linalg.norm((platform - offsets)[rows] - target, axis=1) > ARRIVAL_TOLERANCE
+    steady = max(0.0, (rows.start + np.flatnonzero(away)[-1] + 1) / rate - arrival) \
+        if away.any() else 0.0
+    residual = None
+    if modes is not None:
+        start = math.floor(moves[0].start * rate)
+        residual = FrameMotion(modes, rate, arrival - start / rate,
+                               displacements[start:rows.stop],
+                               platform[start:rows.stop]).residual_amplitude
+    return Arrival(name, float(arrival), float(steady), residual)
