@@ -60,7 +60,7 @@ class CycleRun:
 
     @property
     def cycle_time(self):
-        """The plan's cycle time with each settling wait made as long as the platform needed."""
+        """Return the planned cycle time, each settling wait as long as the platform needed."""
         waits = {'place': self.cycle.carry.settling.time, 'pick': self.cycle.back.settling.time}
         return self.cycle.cycle_time + sum(max(0.0, arrival.steady_after - waits[arrival.name])
                                            for arrival in self.arrivals)
@@ -104,7 +104,7 @@ def simulate_cycle(robot, cycle, rate=1000.0, frame=None):
 
 
 def _joint_trajectory(robot, stages):
-    """The moves of ``stages`` as one joint trajectory; at rest between them."""
+    """Join the moves of ``stages`` into one joint trajectory, at rest between them."""
     times, columns = [], [[], [], []]
     for stage in stages:
         if stage.plan is None:
