@@ -110,3 +110,14 @@ def test_the_search_of_a_law_that_changes_with_the_duration(power):
         assert found == pytest.approx((40.0 / 1000.0) ** (1 / power), rel=1e-9)
     with pytest.raises(PlanningError, match='MAX_DURATION'):
         searched_duration(peak_at, 40.0 / (2 * MAX_DURATION) ** power, 0.1)
+
+
+def test_the_searched_timing_agrees_with_the_closed_form(robot, monkeypatch):
+    """The com_shaped route (a root search) on a law that scales: the closed form's answer."""
+    from delta_balance.planning import budget
+
+    closed = budget_timing(robot, START, GOAL, 1000.0, 4.0, 'platform_quintic')
+    monkeypatch.setattr(budget, 'SEARCHED_PROFILES', frozenset({'platform_quintic'}))
+    searched = budget_timing(robot, START, GOAL, 1000.0, 4.0, 'platform_quintic')
+    assert searched.binding == closed.binding == 'max_shaking_force'
+    assert searched.duration == pytest.approx(closed.duration, rel=1e-6)

@@ -3,6 +3,8 @@
 from dataclasses import replace
 import json
 import math
+import sys
+from types import SimpleNamespace
 
 from delta_balance import load_robot, plan_move, PlanningError, RobotDescriptionError
 from delta_balance.model.description import config_directory
@@ -162,6 +164,24 @@ def test_settling_waits_count_and_see_each_arch_s_force(robot, ends):
 
 def test_a_robot_without_a_frame_does_not_settle(robot):
     assert frame_settling(robot) is no_settling
+
+
+def test_a_frame_settles_through_the_frame_response(robot, monkeypatch):
+    """The seam to model/frame_response.frame_figures, with a stand-in module."""
+    calls = []
+
+    def frame_figures(frame, t, force):
+        calls.append((frame, len(t), force.shape))
+        return {'frame_settling_time': 0.125, 'frame_worst_residual_amplitude': 3e-5,
+                'frame_residual_amplitude': 2e-5, 'frame': []}
+
+    module = type(sys)('delta_balance.model.frame_response')
+    module.frame_figures = frame_figures
+    monkeypatch.setitem(sys.modules, 'delta_balance.model.frame_response', module)
+    framed = SimpleNamespace(frame='the frame')
+    settled = frame_settling(framed)(np.linspace(0.0, 0.1, 11), np.zeros((11, 3)))
+    assert settled == Settling(0.125, 3e-5)
+    assert calls == [('the frame', 11, (11, 3))]
 
 
 def test_the_approach_is_planned_empty_from_where_the_robot_is(robot, ends):
