@@ -14,7 +14,7 @@ from delta_balance import load_robot, plan_move
 from delta_balance.model.frame_response import band_count, frame_figures
 from delta_balance.model.mass_model import centre_of_mass, PointMasses
 from delta_balance.planning.paper import PAPER_MOVE
-from delta_balance.planning.planner import sample_times
+from delta_balance.planning.sampling import sample_times
 from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
 from scipy.optimize import fsolve

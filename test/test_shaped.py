@@ -5,7 +5,7 @@ from dataclasses import dataclass
 from delta_balance import load_robot, plan_move, PlanningError, RobotDescriptionError
 from delta_balance.model.frame_response import frame_figures
 from delta_balance.planning.paper import PAPER_MOVE
-from delta_balance.planning.planner import sample_times
+from delta_balance.planning.sampling import sample_times
 from delta_balance.planning.shaped import (band_amplitudes, DURATION_TOLERANCE, residual_weights,
                                            shaped_law)
 from delta_balance.planning.shaped_plots import plot_tradeoff, tradeoff
