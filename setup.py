@@ -22,6 +22,7 @@ setup(
         'scipy',
         'pyyaml',
         'matplotlib',
+        'pillow',
         'pybullet',
         'rosbags',
         'toppra',

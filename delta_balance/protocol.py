@@ -21,6 +21,8 @@ MONITOR_METRICS = 'monitor/metrics'      # diagnostic_msgs/DiagnosticArray, one 
 MONITOR_STATUS = 'monitor/status'        # diagnostic_msgs/DiagnosticArray, latched: recording?
 CLOCK = '/clock'                         # rosgraph_msgs/Clock, when the sim is not real time
 ROBOT_DESCRIPTION = 'robot_description'  # std_msgs/String, latched: the URDF the sim builds
+MARKERS = 'markers'                      # visualization_msgs/MarkerArray, sim -> viewers, 30 Hz
+SHAKING_WRENCH = 'monitor/shaking_wrench'  # geometry_msgs/WrenchStamped: tared, about O
 
 
 class Level:

@@ -92,3 +92,24 @@ def rig(rclpy_context, robot):
     for other in node.spinner.get_nodes():
         other.destroy_node()
     node.spinner.shutdown()
+
+
+@pytest.fixture
+def make_probe(rclpy_context):
+    """Start a SimNode with these parameters (real_time false unless given) and a Probe."""
+    probes = []
+
+    from delta_balance.nodes.sim_node import SimNode
+    from rclpy.parameter import Parameter
+    from ros_helpers import Probe
+
+    def make(**parameters):
+        parameters.setdefault('real_time', False)
+        sim = SimNode(context=rclpy_context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in parameters.items()])
+        probes.append(Probe(rclpy_context, sim))
+        return probes[-1]
+
+    yield make
+    for probe in probes:
+        probe.close()

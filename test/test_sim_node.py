@@ -14,126 +14,21 @@ from delta_balance.model.description import GRAVITY
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import support
 from delta_balance.nodes.sim_node import SimNode
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
 import pytest
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
-from ros_helpers import hold_message, trajectory_message
+from rclpy.qos import qos_profile_sensor_data
+from ros_helpers import hold_message, plan_message, trajectory_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
-from trajectory_msgs.msg import JointTrajectory
 
 TIMEOUT = 60.0  # s of wall time for any one condition, generous for a loaded 2-core CI
 NANOSECONDS = 1_000_000_000
 FLOOD = 500  # trajectories in the burst of the flood test
-
-
-class Probe:
-    """A test node on the sim's topics, and one executor for both."""
-
-    def __init__(self, context, sim):
-        self.sim = sim
-        self.node = Node('probe', namespace='delta', context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(sim)
-        self.executor.add_node(self.node)
-        self.statuses = []
-        self.joint_state = None
-        self.trajectories = self.node.create_publisher(
-            JointTrajectory, protocol.JOINT_TRAJECTORY, support.RELIABLE)
-        self.payload = self.node.create_publisher(Float64, protocol.PAYLOAD_MASS,
-                                                  support.LATCHED)
-        self.status_subscription = self.node.create_subscription(
-            DiagnosticArray, protocol.SIM_STATUS, self._on_status, support.RELIABLE)
-        self.node.create_subscription(JointState, protocol.JOINT_STATES,
-                                      self._on_joint_state, QoSProfile(
-                                          depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.spin_until(lambda: self.trajectories.get_subscription_count()
-                        and self.status_subscription.get_publisher_count()
-                        and self.joint_state is not None, 'the sim node to be connected')
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.sim.destroy_node()
-
-    def spin_until(self, condition, what, timeout=TIMEOUT):
-        """Spin until ``condition()`` is truthy and return it; fail naming ``what``."""
-        clock = self.node.get_clock()
-        deadline = clock.now().nanoseconds + timeout * NANOSECONDS
-        while clock.now().nanoseconds < deadline:
-            result = condition()
-            if result:
-                return result
-            self.executor.spin_once(timeout_sec=0.05)
-        pytest.fail(f'timed out after {timeout} s waiting for {what}')
-
-    def record(self, message_type, topic):
-        """
-        Subscribe to a stream of the sim and return the list its messages go to.
-
-        Best effort like the sim's publishers, but deep enough for catch-up bursts.  Only
-        the tests that need a stream record it: every message costs the executor time.
-        """
-        messages = []
-        self.node.create_subscription(message_type, topic, messages.append, QoSProfile(
-            depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
-        return messages
-
-    def send(self, message):
-        """Publish a trajectory; return the sim's answer, accepted or rejected."""
-        known = max((status['trajectory_id'] for status in self.statuses), default=0)
-        self.trajectories.publish(message)
-        return self.spin_until(lambda: next(
-            (status for status in self.statuses if status['trajectory_id'] > known), None),
-            'the sim/status of a new trajectory')
-
-    def status(self, trajectory_id, message):
-        """Wait for the status ``message`` of ``trajectory_id``."""
-        return self.spin_until(lambda: next(
-            (status for status in self.statuses if status['trajectory_id'] == trajectory_id
-             and status['message'] == message), None),
-            f'sim/status {message} of trajectory {trajectory_id}')
-
-    def _on_status(self, array):
-        for status in array.status:
-            values = {value.key: value.value for value in status.values}
-            values.update(message=status.message, level=status.level, name=status.name,
-                          trajectory_id=int(values['trajectory_id']),
-                          stamp=array.header.stamp.sec * NANOSECONDS
-                          + array.header.stamp.nanosec)
-            self.statuses.append(values)
-
-    def _on_joint_state(self, message):
-        self.joint_state = message
-
-
-@pytest.fixture
-def make_probe(rclpy_context):
-    """Start a SimNode with these parameters (real_time false unless given) and a Probe."""
-    probes = []
-
-    def make(**parameters):
-        parameters.setdefault('real_time', False)
-        sim = SimNode(context=rclpy_context, parameter_overrides=[
-            Parameter(name, value=value) for name, value in parameters.items()])
-        probes.append(Probe(rclpy_context, sim))
-        return probes[-1]
-
-    yield make
-    for probe in probes:
-        probe.close()
-
-
-def plan_message(plan, stamp_ns=0):
-    return trajectory_message(plan.joint_names, plan.t, plan.joint_positions,
-                              plan.joint_velocities, plan.joint_accelerations, stamp_ns)
 
 
 def test_executes_a_planned_move_to_its_end(make_probe, paper_plan):

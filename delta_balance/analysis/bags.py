@@ -15,7 +15,7 @@ import sqlite3
 
 from delta_balance.analysis.records import JointSeries, Status, WrenchSeries
 from delta_balance.errors import DeltaBalanceError
-from delta_balance.protocol import stamp_seconds
+from delta_balance.protocol import SHAKING_WRENCH, stamp_seconds
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.errors import ReaderError, WriterError
 from rosbags.typesys import get_typestore, Stores
@@ -128,7 +128,8 @@ def read_bag(path, joint_names):
     """
     Read the wrench, the joint states (in ``joint_names`` order) and every status.
 
-    Topics are found by type, so a bag recorded in another namespace reads the same.
+    Topics are found by type, so a bag recorded in another namespace reads the same; the
+    monitor's own shaking wrench is left out.
     """
     path = Path(path)
     if not path.exists():
@@ -161,7 +162,8 @@ def _connections_of(reader, msgtypes):
     """Pick the connections of each type, refusing a type recorded on two topics."""
     chosen = []
     for msgtype in msgtypes:
-        found = [c for c in reader.connections if c.msgtype == msgtype]
+        found = [c for c in reader.connections if c.msgtype == msgtype
+                 and not c.topic.endswith('/' + SHAKING_WRENCH)]
         topics = sorted({c.topic for c in found})
         if len(topics) > 1 and msgtype != DIAGNOSTICS_TYPE:
             raise BagError(f'{msgtype} is on {len(topics)} topics ({", ".join(topics)}); '

@@ -22,7 +22,7 @@ import time
 
 from delta_balance.analysis.bags import read_bag
 from delta_balance.analysis.shaking import measure_moves
-from delta_balance.cell import CellError, paper_scenario, progress_line, results_table
+from delta_balance.cell import CellError, move_names, paper_scenario, progress_line, results_table
 from delta_balance.commands.analyze import plot_moves
 from delta_balance.model.description import config_directory, load_robot
 
@@ -122,7 +122,8 @@ def report(results, output):
           f'{max(gaps, default=float("nan")):.3g} N')
     moves = {str(result.trajectory_id) for result in results if result.move.kind != 'home'}
     for path in plot_moves([metrics for metrics in measured
-                            if metrics.move.trajectory_id in moves], output / 'figures'):
+                            if metrics.move.trajectory_id in moves], output / 'figures',
+                           names=move_names(results)):
         print(f'wrote {path}')
 
 

@@ -9,6 +9,8 @@ have reached a move's end, its tared figures go to /delta/monitor/metrics, level
 it was interrupted.  The bag is closed, and readable, when the node stops (SIGINT or
 SIGTERM included), with every message DDS had delivered by then.
 
+As the samples come, the tared shaking wrench itself goes to monitor/shaking_wrench
+(:mod:`delta_balance.analysis.shaking_stream`), recorded too, as are the sim's markers.
 An existing bag path is never overwritten; a bag that cannot be written is reported on
 monitor/status and retried (README, "What the monitor refuses").  The 1 kHz streams are
 taken in batches by a timer, not one executor wake-up per message.
@@ -25,19 +27,22 @@ from delta_balance.analysis.buffer import SampleBuffer
 from delta_balance.analysis.records import JointSeries, WrenchSeries
 from delta_balance.analysis.segmenter import MoveSegmenter
 from delta_balance.analysis.shaking import evaluate_move
+from delta_balance.analysis.shaking_stream import ShakingStream
 from delta_balance.errors import DeltaBalanceError
-from delta_balance.model.description import load_robot
+from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
 from delta_balance.nodes import parameters, support
 from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, Vector3, Wrench, WrenchStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Header, String
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 # Best effort, but deep: a 1 kHz stream must wait in the reader, not be dropped, while the
 # executor is busy with another callback.
@@ -54,7 +59,11 @@ RECORDED_TOPICS = (
     (protocol.SIM_STATUS, DiagnosticArray, support.RELIABLE),
     (protocol.MONITOR_METRICS, DiagnosticArray, support.RELIABLE),
     (protocol.CLOCK, Clock, STREAM_READER),
+    (protocol.MARKERS, MarkerArray, support.RELIABLE),
+    (protocol.ROBOT_DESCRIPTION, String, support.LATCHED),
+    (protocol.SHAKING_WRENCH, WrenchStamped, STREAM_READER),
 )
+OWN_TOPICS = (protocol.MONITOR_METRICS, protocol.SHAKING_WRENCH)  # recorded, not handled
 BUFFER_CAPACITY = 2 ** 17  # samples kept for cutting moves: 131 s at 1 kHz
 CHECK_PERIOD = 0.02  # s between takes of the streams and checks for moves ready to measure
 DATA_GRACE = 1.0  # s to wait, after a move ended, for samples up to its end
@@ -103,7 +112,11 @@ class MonitorNode(Node):
         self._ended = []  # (move, receive time it ended), waiting for its last samples
         self._metrics = self.create_publisher(DiagnosticArray, protocol.MONITOR_METRICS,
                                               support.RELIABLE)
+        self._shaking = ShakingStream(self.robot)
+        self._shaking_wrench = self.create_publisher(WrenchStamped, protocol.SHAKING_WRENCH,
+                                                     support.STREAM)
         decoders = {protocol.BASE_WRENCH: self._on_wrench,
+                    protocol.PAYLOAD_MASS: self._on_payload,
                     protocol.JOINT_STATES: self._on_joint_state,
                     protocol.PLANNER_STATUS: self._on_statuses,
                     protocol.SIM_STATUS: self._on_statuses}
@@ -111,6 +124,9 @@ class MonitorNode(Node):
         self._raw_subscriptions = [
             self._subscribe(name, message_type, qos, decoders.get(name))
             for name, message_type, qos in RECORDED_TOPICS]
+        statuses = (protocol.PLANNER_STATUS, protocol.SIM_STATUS)
+        self._statuses = [entry for entry, topic in zip(self._raw_subscriptions, RECORDED_TOPICS)
+                          if topic[0] in statuses]
         self.create_timer(CHECK_PERIOD, self._check)
 
     def _open_bag(self):
@@ -207,9 +223,11 @@ class MonitorNode(Node):
             if decode and decoder is not None:
                 decoder(data, bags.receive_seconds(receive_ns))
 
-        if qos is STREAM_READER:
-            # Nothing is incompatible with a best-effort volatile reader: no QoS event
-            # handlers, and the timer takes the waiting samples in batches.
+        if qos is STREAM_READER or name in OWN_TOPICS:
+            # Nothing is incompatible with a best-effort volatile reader, nor with this node's
+            # own publisher: no QoS event handlers, and the timer takes the waiting samples
+            # in batches.  Its own messages wait in DDS until taken, so that a signal between
+            # an executor's take and its callback cannot lose one from the bag.
             subscription = self.create_subscription(
                 message_type, name, handle_message, qos, raw=True,
                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
@@ -228,20 +246,38 @@ class MonitorNode(Node):
     def _on_wrench(self, data, receive_time):
         row = bags.wrench_row(data)
         self._wrench.append((receive_time, *row))
+        self._shaking.add_wrench(receive_time, row)
         self._ended_now(self._segmenter.on_sample(receive_time, row[0]), receive_time)
 
     def _on_joint_state(self, data, receive_time):
         try:
-            self._joints.append((receive_time, *bags.joint_row(data, self.robot.joint_names)))
+            row = bags.joint_row(data, self.robot.joint_names)
         except bags.BagError as error:
             self.get_logger().error(str(error), throttle_duration_sec=5.0)
+            return
+        self._joints.append((receive_time, *row))
+        self._shaking.add_joints(row)
+
+    def _on_payload(self, data, receive_time):
+        payload = deserialize_message(bytes(data), Float64).data
+        try:
+            check_payload(self.robot, payload)
+        except RobotDescriptionError as error:  # the sim ignores it too
+            self.get_logger().error(f'{protocol.PAYLOAD_MASS} ignored: {error}')
+            return
+        self._take_statuses()
+        self._publish_shaking(*self._shaking.carry(payload))
 
     def _on_statuses(self, data, receive_time):
         self._take_streams()  # the samples received before the status come first
         for status in bags.decode_statuses(data, receive_time):
             self._ended_now(self._segmenter.on_status(status), receive_time)
+            if self._segmenter.active is not None:
+                self._shaking.moving(self._segmenter.active)
 
     def _ended_now(self, moves, receive_time):
+        for move in moves:
+            self._shaking.moved(move)
         self._ended += [(move, receive_time) for move in moves]
 
     def _check(self):
@@ -251,8 +287,10 @@ class MonitorNode(Node):
         self._take_streams()
         if not self.measuring:
             self._check_measuring()
+        self._take_statuses()
         now = time.time()
         self._ended_now(self._segmenter.check_silence(now), now)
+        self._publish_shaking(*self._shaking.take(now))
         waiting = []
         for move, ended_at in self._ended:
             arrived = min(self._wrench.latest[1], self._joints.latest[1]) >= move.end
@@ -261,6 +299,22 @@ class MonitorNode(Node):
             else:
                 waiting.append((move, ended_at))
         self._ended = waiting
+
+    def _take_statuses(self):
+        """Handle the statuses waiting, before the shaking wrench: where moves start."""
+        for subscription, handle_message in self._statuses:
+            for data, info in support.take_all(subscription):
+                handle_message(data, info)
+
+    def _publish_shaking(self, stamps, forces, moments):
+        """Publish a tared shaking wrench per sample (see ShakingStream)."""
+        for stamp, (fx, fy, fz), (mx, my, mz) in zip(stamps.tolist(), forces.tolist(),
+                                                     moments.tolist()):
+            self._shaking_wrench.publish(WrenchStamped(
+                header=Header(stamp=support.time_message(round(stamp * 1e9)),
+                              frame_id=protocol.BASE_FRAME),
+                wrench=Wrench(force=Vector3(x=fx, y=fy, z=fz),
+                              torque=Vector3(x=mx, y=my, z=mz))))
 
     def _publish_metrics(self, move):
         if self._wrench.oldest[1] > move.start:

@@ -12,13 +12,17 @@ import threading
 import time
 
 from delta_balance import protocol
-from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
+from delta_balance.model.description import (check_payload, GRAVITY, load_robot,
+                                             RobotDescriptionError)
 from delta_balance.model.kinematics import inverse_kinematics
+from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import parameters, support
+from delta_balance.nodes.markers import marker_array
 from delta_balance.planning.trajectory import make_trajectory, SampledTrajectory, TrajectoryError
 from delta_balance.protocol import Event, Key, Source, stamp_seconds
 from delta_balance.sim import DeltaSim
 from delta_balance.sim.model import robot_urdf
+from delta_balance.sim.scene import planned_com_path, robot_scene
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
@@ -28,9 +32,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 # rclpy's and rclcpp's /clock subscriptions are best effort, depth 1.
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+MARKER_PERIOD = 1.0 / 30.0  # s: a viewer's frame rate, not the physics rate
 
 
 class PhysicsError(RuntimeError):
@@ -87,6 +93,7 @@ class SimNode(Node):
                                              support.RELIABLE)
         self._clock_publisher = None if self.real_time else self.create_publisher(
             Clock, protocol.CLOCK, CLOCK_QOS)
+        self._markers = self.create_publisher(MarkerArray, protocol.MARKERS, support.RELIABLE)
         # The payload first: an executor takes ready subscriptions in creation order, so a
         # payload that came with a trajectory is applied before the trajectory is checked.
         self.create_subscription(Float64, protocol.PAYLOAD_MASS, self._on_payload,
@@ -101,6 +108,8 @@ class SimNode(Node):
         self._payload_changed = False
         self._hold = inverse_kinematics(self.robot, self.robot.home)
         self._positions = self._hold
+        self._latest = None  # (SimStep, stamp of its joint state, ns) of the latest step
+        self._com_path = None  # planned CoM path of the latest accepted trajectory
         self._base_ns = self.get_clock().now().nanoseconds
         self._steps = 0
         self._failure = None
@@ -109,6 +118,7 @@ class SimNode(Node):
         self.context.on_shutdown(self._stop.set)
         self._thread = threading.Thread(target=self._run, name='physics', daemon=True)
         self._thread.start()
+        self.create_timer(MARKER_PERIOD, self._publish_markers)
         self.get_logger().info(
             f'{self.robot.name} at {self.rate:g} Hz, '
             f'{"real time" if self.real_time else "as fast as possible, with /clock"}')
@@ -158,8 +168,9 @@ class SimNode(Node):
         start_ns = stamp.sec * support.NANOSECONDS + stamp.nanosec
         execution = Execution(trajectory_id, trajectory,
                               start_ns if start_ns > self.now_ns() else None, payload)
+        com_path = planned_com_path(self.robot, trajectory, PointMasses.of(self.robot, payload))
         with self._lock:
-            self._execution = execution
+            self._execution, self._com_path = execution, com_path
         self._publish_status(DiagnosticStatus.OK, Event.ACCEPTED, **self._move_values(execution))
 
     def _run(self):
@@ -211,6 +222,8 @@ class SimNode(Node):
         state = self._sim.step(*command)
         self._steps += 1
         self._positions = state.joint_positions
+        with self._lock:
+            self._latest = (state, self.now_ns())
         if execution is not None and execution.started:
             execution.saturated |= bool(state.saturated.any())
         self._publish_state(state, step_start_ns)
@@ -259,6 +272,22 @@ class SimNode(Node):
         self._wrench.publish(wrench)
         if self._clock_publisher is not None:
             self._clock_publisher.publish(Clock(clock=stamp))
+
+    def _publish_markers(self):
+        """
+        Draw the robot at its latest state, the planned CoM path and the shaking force.
+
+        Stamped as the joint state it draws; its arrow is the wrench of that step.
+        """
+        with self._lock:
+            latest, payload, com_path = self._latest, self._payload, self._com_path
+        if latest is None:
+            return
+        state, stamp_ns = latest
+        masses = PointMasses.of(self.robot, payload)
+        parts = robot_scene(self.robot, state.joint_positions, masses, com_path,
+                            state.base_force - masses.weight * GRAVITY)
+        self._markers.publish(marker_array(parts, support.time_message(stamp_ns)))
 
     def _publish_status(self, level, message, **values):
         self._status.publish(support.status_array(support.time_message(self.now_ns()),
