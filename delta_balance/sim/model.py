@@ -90,7 +90,7 @@ def build_delta(client, robot, platform_mass):
         robot_id, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 0],
         physicsClientId=client)
     rod_tip = np.array([robot.forearm_at_elbow * robot.forearm_length, 0.0, 0.0])
-    platform_offsets = _rod_attachments(robot, robot.platform_radius)
+    platform_offsets = rod_attachments(robot, robot.platform_radius)
     constraints = [base_constraint] + [
         pybullet.createConstraint(robot_id, rod, platform_id, -1, pybullet.JOINT_POINT2POINT,
                                   [0, 0, 0], rod_tip.tolist(), offset.tolist(),
@@ -230,7 +230,7 @@ def _leg_frames(robot):
     return u, np.stack([-u[:, 1], u[:, 0], np.zeros(3)], axis=1)
 
 
-def _rod_attachments(robot, radius):
+def rod_attachments(robot, radius):
     """Where the rods meet a body of ``radius``: r u_i +- w/2 v_i, (6, 3), leg-major."""
     u, v = _leg_frames(robot)
     sides = np.array(SIDES)[None, :, None] * (robot.forearm_width / 2.0)
