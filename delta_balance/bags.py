@@ -26,6 +26,9 @@ DISK_ERRORS = (OSError, sqlite3.Error)  # sqlite3: 'database or disk is full' an
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+# The monitor's tared shaking wrench (interface.SHAKING_WRENCH) is a WrenchStamped too, but
+# derived: the force plate's is the other one.
+SHAKING_WRENCH = 'monitor/shaking_wrench'
 
 
 class BagError(ValueError):
@@ -126,7 +129,8 @@ def read_bag(path, joint_names):
     """
     Read the wrench, the joint states (in ``joint_names`` order) and every status.
 
-    Topics are found by type, so a bag recorded in another namespace reads the same.
+    Topics are found by type, so a bag recorded in another namespace reads the same; the
+    monitor's own shaking wrench is left out.
     """
     path = Path(path)
     if not path.exists():
@@ -159,7 +163,8 @@ def _connections_of(reader, msgtypes):
     """Pick the connections of each type, refusing a type recorded on two topics."""
     chosen = []
     for msgtype in msgtypes:
-        found = [c for c in reader.connections if c.msgtype == msgtype]
+        found = [c for c in reader.connections if c.msgtype == msgtype
+                 and not c.topic.endswith('/' + SHAKING_WRENCH)]
         topics = sorted({c.topic for c in found})
         if len(topics) > 1 and msgtype != DIAGNOSTICS_TYPE:
             raise BagError(f'{msgtype} is on {len(topics)} topics ({", ".join(topics)}); '

@@ -279,6 +279,11 @@ class MoveSegmenter:
         self._last_receive = self._last_stamp = -math.inf
         self._epoch = self._rest_start = -math.inf
 
+    @property
+    def active(self):
+        """Return the move under way (its ``end`` not known yet), or None."""
+        return self._active
+
     def on_status(self, status):
         ended = self.check_silence(status.receive_time)
         if status.name == PLANNER and status.level == OK:

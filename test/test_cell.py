@@ -27,7 +27,8 @@ NANOSECONDS = 1_000_000_000
 RATE = 1000  # Hz, sim_node's rate in config/sim_node.yaml
 TOPICS = {f'/delta/{name}' for name in (
     'goal', 'payload_mass', 'joint_trajectory', 'planner/status', 'joint_states',
-    'base_wrench', 'sim/status', 'monitor/metrics')}  # no /clock: the sim runs in real time
+    'base_wrench', 'sim/status', 'monitor/metrics', 'markers',
+    'monitor/shaking_wrench')}  # no /clock: the sim runs in real time
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 

@@ -207,13 +207,15 @@ def test_the_metrics_of_a_known_shaking_and_the_bag_that_holds_it(
     assert (second['level'], second['interrupted']) == (DiagnosticStatus.WARN, 'true')
     assert second['trajectory_id'] == '2' and second['samples'] == str(len(resting))
     rig.spin_until(lambda: monitor.received['/delta/monitor/metrics'] == 2, 'own metrics')
-    received = dict(monitor.received)
     rig.spinner.remove_node(monitor)
     monitor.destroy_node()  # closes the bag
+    received = dict(monitor.received)  # with what the closing took
 
     contents = read_bag(tmp_path / 'b', robot.joint_names)
     assert contents.counts == {topic: count for topic, count in received.items() if count}
-    expected = dict(rig.sent, **{'/delta/monitor/metrics': 2})
+    # Its own tared shaking wrench too (test_visual_nodes checks it).
+    expected = dict(rig.sent, **{'/delta/monitor/metrics': 2, '/delta/monitor/shaking_wrench':
+                                 received['/delta/monitor/shaking_wrench']})
     assert contents.counts == expected
     # delta-balance analyze recomputes the live figures from the bag, to the last digit.
     recomputed = [evaluate_move(robot, move, contents.wrench, contents.joints).figures()

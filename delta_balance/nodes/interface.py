@@ -8,6 +8,7 @@ All names are relative, so they land in the namespace the node runs in (default 
 import argparse
 import sys
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.callback_groups import CallbackGroup
@@ -26,6 +27,8 @@ BASE_WRENCH = 'base_wrench'            # geometry_msgs/WrenchStamped, sim -> mon
 SIM_STATUS = 'sim/status'              # diagnostic_msgs/DiagnosticArray
 MONITOR_METRICS = 'monitor/metrics'    # diagnostic_msgs/DiagnosticArray
 MONITOR_STATUS = 'monitor/status'      # diagnostic_msgs/DiagnosticArray, latched: recording?
+MARKERS = 'markers'                    # visualization_msgs/MarkerArray, sim -> viewers, 30 Hz
+SHAKING_WRENCH = 'monitor/shaking_wrench'  # geometry_msgs/WrenchStamped, tared, about O
 CLOCK = '/clock'                       # rosgraph_msgs/Clock, when the sim is not real time
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -34,6 +37,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      history=HistoryPolicy.KEEP_LAST)
 SENSOR_DATA = qos_profile_sensor_data
+NANOSECONDS = 1_000_000_000
 
 
 class ReadOnDemand(CallbackGroup):
@@ -59,6 +63,11 @@ def take_all(subscription):
     while (taken := subscription.handle.take_message(subscription.msg_type,
                                                      subscription.raw)) is not None:
         yield taken
+
+
+def stamp_of(nanoseconds):
+    """builtin_interfaces/Time of a time in ns (before 1970 too: sec < 0, nanosec >= 0)."""
+    return Time(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
 
 
 def status_text(value):

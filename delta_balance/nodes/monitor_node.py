@@ -6,7 +6,12 @@ their receive time, and the few the metrics need (wrench, joint states, statuses
 decoded by :mod:`delta_balance.bags`, the code ``delta-balance analyze`` reads the bag with.
 A move runs from the sim's ``executing`` to its ``done`` (see :mod:`delta_balance.metrics`);
 once the wrench and joint states have reached its end, its tared peak and RMS shaking
-force and moment go to /delta/monitor/metrics, level WARN if it was interrupted.  The bag
+force and moment go to /delta/monitor/metrics, level WARN if it was interrupted.  As the
+samples come, the tared shaking wrench itself goes to /delta/monitor/shaking_wrench (frame
+delta_base, about O, stamped as the base wrench it comes from): the base wrench less the
+static wrench of the configuration and the latest rest tare
+(:mod:`delta_balance.analysis.shaking_stream`), with the payload of /delta/payload_mass.
+It is recorded too, and so are the sim's /delta/markers.  The bag
 is closed, and readable, when the node stops (SIGINT or SIGTERM included), with every
 message DDS had delivered by then.
 
@@ -19,6 +24,8 @@ works, then says ``recording`` with the count of messages that went unrecorded.
 The 1 kHz streams (wrench, joint states, clock) are not one executor wake-up per message,
 which costs rclpy about 0.4 ms each: a timer takes them in batches every 20 ms, and so
 does each status before it is handled, so that the samples received before it come first.
+The shaking wrench of each batch is computed at once, vectorised, in the same timer, after
+the statuses waiting have been handled.
 """
 
 import json
@@ -26,20 +33,23 @@ from pathlib import Path
 import time
 
 from delta_balance import bags
+from delta_balance.analysis.shaking_stream import ShakingStream
 from delta_balance.metrics import (evaluate_move, JointSeries, MoveSegmenter, SampleBuffer,
                                    WrenchSeries)
 from delta_balance.nodes import interface
-from delta_balance.robot import load_robot, RobotDescriptionError
+from delta_balance.robot import check_payload, load_robot, RobotDescriptionError
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, Vector3, Wrench, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Header
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 STATUS_NAME = 'delta_balance/monitor'
 # DiagnosticArray, latched: recording, or not and why.  Not recorded: a bag holds the topics
@@ -48,6 +58,9 @@ STATUS_NAME = 'delta_balance/monitor'
 # reader, not be dropped, while the executor is busy with another callback.
 STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
                     durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+# Reliable, and deep enough for five 20 ms batches of 1 kHz samples.
+BATCHES = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 RECORDED_TOPICS = (
     (interface.GOAL, PointStamped, interface.RELIABLE),
     (interface.PAYLOAD_MASS, Float64, interface.LATCHED),
@@ -58,6 +71,8 @@ RECORDED_TOPICS = (
     (interface.SIM_STATUS, DiagnosticArray, interface.RELIABLE),
     (interface.MONITOR_METRICS, DiagnosticArray, interface.RELIABLE),
     (interface.CLOCK, Clock, STREAM),
+    (interface.MARKERS, MarkerArray, interface.RELIABLE),
+    (interface.SHAKING_WRENCH, WrenchStamped, STREAM),
 )
 BUFFER_CAPACITY = 2 ** 17  # samples kept for cutting moves: 131 s at 1 kHz
 CHECK_PERIOD = 0.02  # s between takes of the streams and checks for moves ready to measure
@@ -100,7 +115,11 @@ class MonitorNode(Node):
         self._ended = []  # (move, receive time it ended), waiting for its last samples
         self._metrics = self.create_publisher(DiagnosticArray, interface.MONITOR_METRICS,
                                               interface.RELIABLE)
+        self._shaking = ShakingStream(self.robot)
+        self._shaking_wrench = self.create_publisher(WrenchStamped, interface.SHAKING_WRENCH,
+                                                     BATCHES)
         decoders = {interface.BASE_WRENCH: self._on_wrench,
+                    interface.PAYLOAD_MASS: self._on_payload,
                     interface.JOINT_STATES: self._on_joint_state,
                     interface.PLANNER_STATUS: self._on_statuses,
                     interface.SIM_STATUS: self._on_statuses}
@@ -108,6 +127,9 @@ class MonitorNode(Node):
         self._raw_subscriptions = [
             self._subscribe(name, message_type, qos, decoders.get(name))
             for name, message_type, qos in RECORDED_TOPICS]
+        statuses = (interface.PLANNER_STATUS, interface.SIM_STATUS)
+        self._statuses = [entry for entry, topic in zip(self._raw_subscriptions, RECORDED_TOPICS)
+                          if topic[0] in statuses]
         self.create_timer(CHECK_PERIOD, self._check)
 
     def _check_parameters(self, parameters):
@@ -225,20 +247,38 @@ class MonitorNode(Node):
     def _on_wrench(self, data, receive_time):
         row = bags.wrench_row(data)
         self._wrench.append((receive_time, *row))
+        self._shaking.add_wrench(receive_time, row)
         self._ended_now(self._segmenter.on_sample(receive_time, row[0]), receive_time)
 
     def _on_joint_state(self, data, receive_time):
         try:
-            self._joints.append((receive_time, *bags.joint_row(data, self.robot.joint_names)))
+            row = bags.joint_row(data, self.robot.joint_names)
         except bags.BagError as error:
             self.get_logger().error(str(error), throttle_duration_sec=5.0)
+            return
+        self._joints.append((receive_time, *row))
+        self._shaking.add_joints(row)
+
+    def _on_payload(self, data, receive_time):
+        payload = deserialize_message(bytes(data), Float64).data
+        try:
+            check_payload(self.robot, payload)
+        except RobotDescriptionError as error:  # the sim ignores it too
+            self.get_logger().error(f'{interface.PAYLOAD_MASS} ignored: {error}')
+            return
+        self._take_statuses()
+        self._publish_shaking(*self._shaking.carry(payload))
 
     def _on_statuses(self, data, receive_time):
         self._take_streams()  # the samples received before the status come first
         for status in bags.decode_statuses(data, receive_time):
             self._ended_now(self._segmenter.on_status(status), receive_time)
+            if self._segmenter.active is not None:
+                self._shaking.moving(self._segmenter.active)
 
     def _ended_now(self, moves, receive_time):
+        for move in moves:
+            self._shaking.moved(move)
         self._ended += [(move, receive_time) for move in moves]
 
     def _check(self):
@@ -246,8 +286,10 @@ class MonitorNode(Node):
         if self._retry_at is not None and time.monotonic() >= self._retry_at:
             self._open_bag()
         self._take_streams()
+        self._take_statuses()
         now = time.time()
         self._ended_now(self._segmenter.check_silence(now), now)
+        self._publish_shaking(*self._shaking.take(now))
         waiting = []
         for move, ended_at in self._ended:
             arrived = min(self._wrench.latest[1], self._joints.latest[1]) >= move.end
@@ -256,6 +298,22 @@ class MonitorNode(Node):
             else:
                 waiting.append((move, ended_at))
         self._ended = waiting
+
+    def _take_statuses(self):
+        """Handle the statuses waiting, before the shaking wrench: where moves start."""
+        for subscription, handle_message in self._statuses:
+            for data, info in interface.take_all(subscription):
+                handle_message(data, info)
+
+    def _publish_shaking(self, stamps, forces, moments):
+        """Publish a tared shaking wrench per sample (see ShakingStream)."""
+        for stamp, (fx, fy, fz), (mx, my, mz) in zip(stamps.tolist(), forces.tolist(),
+                                                     moments.tolist()):
+            self._shaking_wrench.publish(WrenchStamped(
+                header=Header(stamp=interface.stamp_of(round(stamp * 1e9)),
+                              frame_id=interface.BASE_FRAME),
+                wrench=Wrench(force=Vector3(x=fx, y=fy, z=fz),
+                              torque=Vector3(x=mx, y=my, z=mz))))
 
     def _publish_metrics(self, move):
         if self._wrench.oldest[1] > move.start:

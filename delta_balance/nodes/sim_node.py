@@ -14,6 +14,11 @@ contract's RELIABLE, KEEP_LAST 10: of a flood faster than the sim answers, DDS k
 latest 10 waiting and drops the older unread ones, unanswered; nothing of a refused
 trajectory is kept but the count, so a flood takes no more memory than that.
 
+About 30 times a second (an executor timer, not the physics thread) /delta/markers draws the
+robot at its latest joint positions (:mod:`delta_balance.sim.scene`): the planned CoM path
+of the latest accepted trajectory and the measured shaking force, the base wrench less the
+robot's weight, as an arrow at O.
+
 The physics runs in its own thread, paced by ``time.perf_counter`` against absolute due
 times: an rclpy timer held only about 900 Hz on 2 cores even without physics, and skips
 the periods it misses.  A late step is caught up at once, so the simulated time does not
@@ -29,11 +34,13 @@ from dataclasses import dataclass
 import threading
 import time
 
-from builtin_interfaces.msg import Time
 from delta_balance.kinematics import inverse_kinematics
+from delta_balance.mass_model import PointMasses
 from delta_balance.nodes import interface
-from delta_balance.robot import check_payload, load_robot, RobotDescriptionError
+from delta_balance.nodes.markers import marker_array
+from delta_balance.robot import check_payload, GRAVITY, load_robot, RobotDescriptionError
 from delta_balance.sim import DeltaSim
+from delta_balance.sim.scene import planned_com_path, robot_scene
 from delta_balance.trajectory import (JointTrajectory as SampledTrajectory, make_trajectory,
                                       TrajectoryError)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -46,11 +53,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 STATUS_NAME = 'delta_balance/sim'
 # rclpy's and rclcpp's /clock subscriptions are best effort, depth 1.
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 NANOSECONDS = 1_000_000_000
+MARKER_PERIOD = 1.0 / 30.0  # s: a viewer's frame rate, not the physics rate
 
 
 class PhysicsError(RuntimeError):
@@ -109,6 +118,8 @@ class SimNode(Node):
                                              interface.RELIABLE)
         self._clock_publisher = None if self.real_time else self.create_publisher(
             Clock, interface.CLOCK, CLOCK_QOS)
+        self._markers = self.create_publisher(MarkerArray, interface.MARKERS,
+                                              interface.RELIABLE)
         # The payload first: an executor takes ready subscriptions in creation order, so a
         # payload that came with a trajectory is applied before the trajectory is checked.
         self.create_subscription(Float64, interface.PAYLOAD_MASS, self._on_payload,
@@ -123,6 +134,8 @@ class SimNode(Node):
         self._payload_changed = False
         self._hold = inverse_kinematics(self.robot, self.robot.home)
         self._positions = self._hold
+        self._latest = None  # (SimStep, stamp of its joint state, ns) of the latest step
+        self._com_path = None  # planned CoM path of the latest accepted trajectory
         self._base_ns = self.get_clock().now().nanoseconds
         self._steps = 0
         self._failure = None
@@ -131,6 +144,7 @@ class SimNode(Node):
         self.context.on_shutdown(self._stop.set)
         self._thread = threading.Thread(target=self._run, name='physics', daemon=True)
         self._thread.start()
+        self.create_timer(MARKER_PERIOD, self._publish_markers)
         self.get_logger().info(
             f'{self.robot.name} at {self.rate:g} Hz, '
             f'{"real time" if self.real_time else "as fast as possible, with /clock"}')
@@ -189,8 +203,9 @@ class SimNode(Node):
         start_ns = stamp.sec * NANOSECONDS + stamp.nanosec
         execution = Execution(trajectory_id, trajectory,
                               start_ns if start_ns > self.now_ns() else None, payload)
+        com_path = planned_com_path(self.robot, trajectory, PointMasses.of(self.robot, payload))
         with self._lock:
-            self._execution = execution
+            self._execution, self._com_path = execution, com_path
         self._publish_status(DiagnosticStatus.OK, 'accepted', **self._move_values(execution))
 
     def _run(self):
@@ -242,6 +257,8 @@ class SimNode(Node):
         state = self._sim.step(*command)
         self._steps += 1
         self._positions = state.joint_positions
+        with self._lock:
+            self._latest = (state, self.now_ns())
         if execution is not None and execution.started:
             execution.saturated |= bool(state.saturated.any())
         self._publish_state(state, step_start_ns)
@@ -273,14 +290,14 @@ class SimNode(Node):
 
     def _publish_state(self, state, step_start_ns):
         """Joints at the end of the step; the wrench at its start (see :mod:`sim.run`)."""
-        stamp = stamp_of(self.now_ns())
+        stamp = interface.stamp_of(self.now_ns())
         joints = JointState(name=list(self.robot.joint_names),
                             position=state.joint_positions.tolist(),
                             velocity=state.joint_velocities.tolist(),
                             effort=state.joint_torques.tolist())
         joints.header.stamp = stamp
         wrench = WrenchStamped()
-        wrench.header.stamp = stamp_of(step_start_ns)
+        wrench.header.stamp = interface.stamp_of(step_start_ns)
         wrench.header.frame_id = interface.BASE_FRAME
         force, moment = wrench.wrench.force, wrench.wrench.torque
         force.x, force.y, force.z = state.base_force.tolist()
@@ -290,9 +307,25 @@ class SimNode(Node):
         if self._clock_publisher is not None:
             self._clock_publisher.publish(Clock(clock=stamp))
 
+    def _publish_markers(self):
+        """
+        Draw the robot at its latest state, the planned CoM path and the shaking force.
+
+        Stamped as the joint state it draws; its arrow is the wrench of that step.
+        """
+        with self._lock:
+            latest, payload, com_path = self._latest, self._payload, self._com_path
+        if latest is None:
+            return
+        state, stamp_ns = latest
+        masses = PointMasses.of(self.robot, payload)
+        parts = robot_scene(self.robot, state.joint_positions, masses, com_path,
+                            state.base_force - masses.weight * GRAVITY)
+        self._markers.publish(marker_array(parts, interface.stamp_of(stamp_ns)))
+
     def _publish_status(self, level, message, **values):
-        self._status.publish(interface.status_array(stamp_of(self.now_ns()), STATUS_NAME,
-                                                    level, message, values))
+        self._status.publish(interface.status_array(interface.stamp_of(self.now_ns()),
+                                                    STATUS_NAME, level, message, values))
 
 
 def trajectory_arrays(message):
@@ -317,11 +350,6 @@ def trajectory_arrays(message):
                                       f'{joints} joint names')
         columns.append(np.array(rows, dtype=float).reshape(len(rows), joints))
     return (times, *columns)
-
-
-def stamp_of(nanoseconds):
-    """builtin_interfaces/Time of a time in ns."""
-    return Time(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
 
 
 def main(argv=None):

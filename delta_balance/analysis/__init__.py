@@ -1,0 +1,1 @@
+"""Measuring the shaking: moves, tares, metrics and the live shaking wrench."""
