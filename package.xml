@@ -20,6 +20,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
   <!-- pybullet and rosbags have no rosdep keys to rely on: they are pip
        dependencies (setup.py install_requires, requirements.txt). -->
 

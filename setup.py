@@ -21,6 +21,7 @@ setup(
         'scipy',
         'pyyaml',
         'matplotlib',
+        'pillow',
         'pybullet',
         'rosbags',
     ],

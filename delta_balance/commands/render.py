@@ -3,7 +3,9 @@ Draw a move: the simulated robot at its start, middle and end, with the CoM path
 
 Plans the move (by default the paper's, balanced profile) and writes one PNG of three views
 rendered by PyBullet's TinyRenderer (no display needed), the plan's CoM path in red and the
-platform's path dashed in blue.
+platform's path dashed in blue.  With --animate FILE it writes a GIF instead: the robot as
+the simulator moves it, the planned CoM path and the measured shaking force as an arrow at
+the base centre, with one camera for every profile of a move.
 """
 
 from delta_balance.cli import point, positive_float
@@ -25,20 +27,31 @@ def add_arguments(parser):
                         metavar='S', help='move duration, s')
     parser.add_argument('--payload', type=float, default=0.0, metavar='KG',
                         help='mass carried by the platform, kg (default 0)')
+    parser.add_argument('--animate', metavar='GIF', help='write an animated GIF of the move '
+                        'to GIF instead of the PNG')
+    parser.add_argument('--frames', type=int, metavar='N',
+                        help='frames of the GIF (default 48, delta_balance.sim.animation)')
     parser.add_argument('--size', type=int, default=480, metavar='PIXELS',
-                        help='side of each of the three views (default 480)')
+                        help='side of each of the three views, or of the GIF (default 480)')
     parser.add_argument('--robot', metavar='FILE', help='robot description YAML '
                         '(default: the built-in paper robot)')
 
 
 def run(args):
+    from delta_balance.sim.animation import animate_move, FRAMES
     from delta_balance.sim.render import render_move
 
     if not 16 <= args.size <= 4096:
         raise ValueError(f'--size {args.size} must be between 16 and 4096 pixels')
+    frames = FRAMES if args.frames is None else args.frames
+    if not 2 <= frames <= 1000:
+        raise ValueError(f'--frames {frames} must be between 2 and 1000')
     robot = load_robot(args.robot)
     plan = plan_move(robot, args.start, args.goal, args.duration, payload=args.payload,
                      profile=args.profile)
-    render_move(robot, plan, args.output, size=args.size)
-    print(f'{args.output}: {plan.profile} from {list(args.start)} to {list(args.goal)} m in '
-          f'{args.duration:g} s, payload {args.payload:g} kg')
+    if args.animate:
+        animate_move(robot, plan, args.animate, frames=frames, size=args.size)
+    else:
+        render_move(robot, plan, args.output, size=args.size)
+    print(f'{args.animate or args.output}: {plan.profile} from {list(args.start)} to '
+          f'{list(args.goal)} m in {args.duration:g} s, payload {args.payload:g} kg')
