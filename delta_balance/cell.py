@@ -94,6 +94,17 @@ def progress_line(index, count, result):
             f'tracking error {result.max_tracking_error:.4f} rad{flags}')
 
 
+def move_names(results):
+    """
+    Name each result's trajectory id as the progress lines number its move: 'move 6, out'.
+
+    The sim counts every trajectory it is sent (a homing goal sent again, too), the cell
+    its scenario's moves: figures labelled by trajectory id would not match the lines.
+    """
+    return {str(result.trajectory_id): f'move {index}, {result.move.kind}'
+            for index, result in enumerate(results, start=1)}
+
+
 def results_table(results, balanced=BALANCED, baseline=BASELINE):
     """
     Lines of the predicted and measured peaks per payload, and the reductions.

@@ -57,13 +57,18 @@ def run(args):
         print(f'wrote {path}')
 
 
-def plot_moves(measured, folder):
-    """Write one figure per payload of |F_sh| and |M_sh| against time; return the paths."""
+def plot_moves(measured, folder, names=None):
+    """
+    Write one figure per payload of |F_sh| and |M_sh| against time; return the paths.
+
+    ``names`` maps a trajectory id to the move's name in the legend ('move <id>' if absent).
+    """
     import matplotlib
     matplotlib.use('Agg')
     from matplotlib import pyplot
     import numpy as np
 
+    names = names or {}
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for payload in sorted({metrics.move.payload for metrics in measured}):
@@ -73,7 +78,8 @@ def plot_moves(measured, folder):
             move = metrics.move
             if move.payload != payload or not metrics.samples:
                 continue
-            label = f'{move.profile} (move {move.trajectory_id})'
+            name = names.get(move.trajectory_id, f'move {move.trajectory_id}')
+            label = f'{move.profile} ({name})'
             force_axes.plot(metrics.time, np.linalg.norm(metrics.force, axis=1), label=label)
             moment_axes.plot(metrics.time, np.linalg.norm(metrics.moment, axis=1),
                              label=label)

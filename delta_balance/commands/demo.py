@@ -21,7 +21,8 @@ import sys
 import time
 
 from delta_balance.bags import read_bag
-from delta_balance.cell import CellError, paper_scenario, progress_line, results_table
+from delta_balance.cell import (CellError, move_names, paper_scenario, progress_line,
+                                results_table)
 from delta_balance.commands.analyze import plot_moves
 from delta_balance.metrics import evaluate_move, segment_moves
 from delta_balance.robot import default_robot_path, load_robot
@@ -121,7 +122,8 @@ def report(results, output):
           f'{max(gaps, default=float("nan")):.3g} N')
     moves = {str(result.trajectory_id) for result in results if result.move.kind != 'home'}
     for path in plot_moves([metrics for metrics in measured
-                            if metrics.move.trajectory_id in moves], output / 'figures'):
+                            if metrics.move.trajectory_id in moves], output / 'figures',
+                           names=move_names(results)):
         print(f'wrote {path}')
 
 
