@@ -24,6 +24,7 @@ works, then says ``recording`` with the count of messages that went unrecorded.
 The 1 kHz streams (wrench, joint states, clock) are not one executor wake-up per message,
 which costs rclpy about 0.4 ms each: a timer takes them in batches every 20 ms, and so
 does each status before it is handled, so that the samples received before it come first.
+The node's own metrics and shaking wrench are taken with them, into the bag.
 The shaking wrench of each batch is computed at once, vectorised, in the same timer, after
 the statuses waiting have been handled.
 """
@@ -74,6 +75,7 @@ RECORDED_TOPICS = (
     (interface.MARKERS, MarkerArray, interface.RELIABLE),
     (interface.SHAKING_WRENCH, WrenchStamped, STREAM),
 )
+OWN_TOPICS = (interface.MONITOR_METRICS, interface.SHAKING_WRENCH)  # recorded, not handled
 BUFFER_CAPACITY = 2 ** 17  # samples kept for cutting moves: 131 s at 1 kHz
 CHECK_PERIOD = 0.02  # s between takes of the streams and checks for moves ready to measure
 DATA_GRACE = 1.0  # s to wait, after a move ended, for samples up to its end
@@ -226,9 +228,11 @@ class MonitorNode(Node):
             if decode and decoder is not None:
                 decoder(data, bags.receive_seconds(receive_ns))
 
-        if qos is STREAM:
-            # Nothing is incompatible with a best-effort volatile reader: no QoS event
-            # handlers, and the timer takes the waiting samples in batches.
+        if qos is STREAM or name in OWN_TOPICS:
+            # Nothing is incompatible with a best-effort volatile reader, nor with this node's
+            # own publisher: no QoS event handlers, and the timer takes the waiting samples
+            # in batches.  Its own messages wait in DDS until taken, so that a signal between
+            # an executor's take and its callback cannot lose one from the bag.
             subscription = self.create_subscription(
                 message_type, name, handle_message, qos, raw=True,
                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
