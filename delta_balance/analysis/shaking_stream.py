@@ -19,7 +19,7 @@ from delta_balance.metrics import static_model_wrench, Tare, TARE_WINDOW
 from delta_balance.robot import GRAVITY
 import numpy as np
 
-PENDING_LIMIT = 2000  # wrench samples kept waiting for a joint state at their stamp
+PENDING_LIMIT = 2000  # samples kept waiting: wrench for a joint state, joints for a wrench
 STATUS_LAG = 0.05  # s that a sample waits for the statuses received after it
 
 
@@ -59,6 +59,8 @@ class ShakingStream:
         if self._joints and row[0] < self._joints[-1][0]:
             self._joints.clear()
         self._joints.append(row)
+        if len(self._joints) > PENDING_LIMIT:  # no wrench comes to use them
+            del self._joints[:-PENDING_LIMIT]
 
     def carry(self, payload):
         """

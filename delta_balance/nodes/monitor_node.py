@@ -8,12 +8,12 @@ A move runs from the sim's ``executing`` to its ``done`` (see :mod:`delta_balanc
 once the wrench and joint states have reached its end, its tared peak and RMS shaking
 force and moment go to /delta/monitor/metrics, level WARN if it was interrupted.  As the
 samples come, the tared shaking wrench itself goes to /delta/monitor/shaking_wrench (frame
-delta_base, about O, stamped as the base wrench it comes from): the base wrench less the
-static wrench of the configuration and the latest rest tare
-(:mod:`delta_balance.analysis.shaking_stream`), with the payload of /delta/payload_mass.
-It is recorded too, and so are the sim's /delta/markers.  The bag
-is closed, and readable, when the node stops (SIGINT or SIGTERM included), with every
-message DDS had delivered by then.
+delta_base, about O, stamped as the base wrench it comes from, to 0.2 us: stamps are
+handled in float seconds): the base wrench less the static wrench of the configuration
+and the tare (:mod:`delta_balance.analysis.shaking_stream`), with the payload of
+/delta/payload_mass.  It is recorded too, and so are the sim's /delta/markers.  The bag is
+closed, and readable, when the node stops (SIGINT or SIGTERM included), with every message
+DDS had delivered by then.
 
 An existing bag path is never overwritten: a numbered free name is taken.  A bag that
 cannot be created or written (read-only or full disk) is an ERROR log and an ERROR
