@@ -6,9 +6,9 @@ the configuration at its stamp (joint states interpolated, as
 :func:`delta_balance.analysis.shaking.evaluate_move` does) and less a tare, the mean of that
 difference over samples at rest (as ``measure_tare``): for a sample at rest, over the last
 ``tare_window`` s of them; for a sample of a move, over the window its metrics use.  So a
-plot of the result shows the shaking force itself, and its peak is the move's.  A sample waits ``lag`` s after
-it came before it is used: the status that starts its move, on another topic, may come a
-little after it.
+plot of the result shows the shaking force itself, and its peak is the move's.  A sample
+waits ``lag`` s after it came before it is used: the status that starts its move, on another
+topic, may come a little after it.
 """
 
 from collections import deque
