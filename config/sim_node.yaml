@@ -9,3 +9,5 @@
     real_time: true           # false: step as fast as possible and publish /clock
     gui: false                # true: open the PyBullet window
     start_tolerance: 0.05     # rad: a first trajectory point farther from the joints is a jump
+    compliant_frame: false    # true: the robot hangs from the description's frame modes (false:
+                              # pinned to the force plate, what the force figures are measured on)

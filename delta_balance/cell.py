@@ -3,17 +3,18 @@ The demo's production cell: the moves it plays, and the table of what they shook
 
 The scenario is the paper's move (method.md, "The paper's example and claims") as a cell
 controller would play it over the topics: a homing move to the start first (a move of zero
-length: it proves the whole chain answers), then the move with the baseline profile and
-with the balanced one, empty and with 4 kg, each followed by the move back to the start, so
-that every move starts from rest where the last one ended.  The table puts the planner's
-predicted peaks next to those the monitor measured on the simulated force plate.
+length: it proves the whole chain answers), then the move with the baseline profile, the
+balanced one and the frame-shaped one, empty and with 4 kg, each followed by the move back
+to the start, so that every move starts from rest where the last one ended.  The tables put
+the planner's predictions next to what the monitor measured.
 """
 
 from dataclasses import asdict, dataclass
 import math
 
 from delta_balance.analysis.records import finite_or_none
-from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS, reduction
+from delta_balance.planning.paper import (BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS,
+                                          reduction, SHAPED)
 from delta_balance.protocol import Key, TRUE
 
 # What the paper reports from its ADAMS simulation: peak reductions of the balanced move.
@@ -40,7 +41,8 @@ class CellMove:
         return f'{self.kind} {self.profile} {self.payload:g} kg to {_point(self.goal)}'
 
 
-def paper_scenario(move=PAPER_MOVE, payloads=PAPER_PAYLOADS, profiles=(BASELINE, BALANCED)):
+def paper_scenario(move=PAPER_MOVE, payloads=PAPER_PAYLOADS,
+                   profiles=(BASELINE, BALANCED, SHAPED)):
     """Homing, then every profile and payload on ``move``, out and back."""
     home = CellMove(profiles[0], float(payloads[0]), tuple(move.start), move.duration, 'home')
     return [home] + [CellMove(profile, float(payload), tuple(goal), move.duration, kind)
@@ -64,12 +66,17 @@ class MoveResult:
     saturated: bool
     late_steps: int
     interrupted: bool
+    # The frame's residual (worst over modes, m) and settling time (s), planned and measured
+    predicted_frame_residual: float = math.nan
+    frame_residual: float = math.nan
+    predicted_frame_settling_time: float = math.nan
+    frame_settling_time: float = math.nan
 
     @classmethod
     def from_statuses(cls, move, planned, done, metrics):
         """Read the key/values of the planner's, the sim's and the monitor's statuses."""
-        def figure(key):  # left out of the status when it has no value
-            return float(metrics.get(key, math.nan))
+        def figure(key, values=metrics):  # left out of the status when it has no value
+            return float(values.get(key, math.nan))
 
         return cls(move=move, trajectory_id=int(done[Key.TRAJECTORY_ID]),
                    predicted_peak_force=float(planned[Key.PREDICTED_PEAK_FORCE]),
@@ -78,7 +85,13 @@ class MoveResult:
                    rms_force=figure(Key.RMS_FORCE), rms_moment=figure(Key.RMS_MOMENT),
                    max_tracking_error=float(done[Key.MAX_TRACKING_ERROR]),
                    saturated=done[Key.SATURATED] == TRUE, late_steps=int(done[Key.LATE_STEPS]),
-                   interrupted=metrics.get(Key.INTERRUPTED) == TRUE)
+                   interrupted=metrics.get(Key.INTERRUPTED) == TRUE,
+                   predicted_frame_residual=figure(Key.PREDICTED + Key.FRAME_RESIDUAL_AMPLITUDE,
+                                                   planned),
+                   frame_residual=figure(Key.FRAME_RESIDUAL_AMPLITUDE),
+                   predicted_frame_settling_time=figure(Key.PREDICTED + Key.FRAME_SETTLING_TIME,
+                                                        planned),
+                   frame_settling_time=figure(Key.FRAME_SETTLING_TIME))
 
     def as_dict(self):
         """JSON-ready, NaN as None."""
@@ -106,34 +119,54 @@ def move_names(results):
             for index, result in enumerate(results, start=1)}
 
 
-def results_table(results, balanced=BALANCED, baseline=BASELINE):
+def results_table(results, baseline=BASELINE):
     """
-    Lines of the predicted and measured peaks per payload, and the reductions.
+    Lines of the predicted and measured peaks per payload, the reductions, and the frame.
 
-    Only the outward moves count; a payload whose moves lack a profile gets no reduction.
+    Only the outward moves count; every profile's reductions are against ``baseline`` at
+    the same payload.  The frame's table (residual left on the frame, worst over its modes,
+    and the time it takes to settle) comes when the moves have frame figures.
     """
     lines = [f'{"":22s}{"peak shaking force N":>24s}{"peak shaking moment N m":>26s}',
              f'{"payload, profile":22s}{"predicted":>12s}{"measured":>12s}'
              f'{"predicted":>13s}{"measured":>13s}']
     outward = [result for result in results if result.move.kind == 'out']
-    for payload in sorted({result.move.payload for result in outward}):
-        rows = {result.move.profile: result for result in outward
-                if result.move.payload == payload}
+    by_payload = {payload: {result.move.profile: result for result in outward
+                            if result.move.payload == payload}
+                  for payload in sorted({result.move.payload for result in outward})}
+    for payload, rows in by_payload.items():
         for profile, result in rows.items():
             lines.append(f'{payload:4g} kg {profile:16s}{result.predicted_peak_force:12.1f}'
                          f'{result.peak_force:12.1f}{result.predicted_peak_moment:13.1f}'
                          f'{result.peak_moment:13.1f}')
-        if balanced in rows and baseline in rows:
-            ours, theirs = rows[balanced], rows[baseline]
-            figures = [reduction(getattr(ours, key), getattr(theirs, key)) for key in
+        for profile, ours in rows.items():
+            if profile == baseline or baseline not in rows:
+                continue
+            figures = [reduction(getattr(ours, key), getattr(rows[baseline], key)) for key in
                        ('predicted_peak_force', 'peak_force', 'predicted_peak_moment',
                         'peak_moment')]
-            lines.append(f'{payload:4g} kg {"reduction":16s}{100 * figures[0]:11.1f}%'
-                         f'{100 * figures[1]:11.1f}%{100 * figures[2]:12.1f}%'
-                         f'{100 * figures[3]:12.1f}%')
+            lines.append(f'{payload:4g} kg {_short(profile) + " red.":16s}'
+                         f'{100 * figures[0]:11.1f}%{100 * figures[1]:11.1f}%'
+                         f'{100 * figures[2]:12.1f}%{100 * figures[3]:12.1f}%')
     lines.append(f'paper (ADAMS): {100 * PAPER_FORCE_REDUCTION:.1f}% force, '
-                 f'{100 * PAPER_MOMENT_REDUCTION:.1f}% moment ({balanced} against {baseline})')
+                 f'{100 * PAPER_MOMENT_REDUCTION:.1f}% moment ({BALANCED} against {baseline})')
+    if any(math.isfinite(result.predicted_frame_residual) for result in outward):
+        lines += ['', f'{"":22s}{"frame residual um":>24s}{"frame settling s":>26s}',
+                  f'{"payload, profile":22s}{"predicted":>12s}{"measured":>12s}'
+                  f'{"predicted":>13s}{"measured":>13s}']
+        for payload, rows in by_payload.items():
+            for profile, result in rows.items():
+                lines.append(f'{payload:4g} kg {profile:16s}'
+                             f'{1e6 * result.predicted_frame_residual:12.1f}'
+                             f'{1e6 * result.frame_residual:12.1f}'
+                             f'{result.predicted_frame_settling_time:13.3f}'
+                             f'{result.frame_settling_time:13.3f}')
     return lines
+
+
+def _short(profile):
+    """com_bangbang -> bangbang, the name a reduction row has room for."""
+    return profile.partition('_')[2]
 
 
 def _point(values):

@@ -163,10 +163,15 @@ def test_compare_sim_json_is_pure_json_with_the_figures(capfd, tmp_path):
     figure = tmp_path / 'shaking.png'
     assert main(['compare', '--sim', '--json', '--plot', str(figure)]) == 0
     rows = json.loads(capfd.readouterr().out)
-    assert len(rows) == 5
+    # three profiles at 0 and 4 kg, and the balanced one planned for 0 kg carrying 4 kg
+    assert [(row['profile'], row['payload'], row['planned_payload']) for row in rows] == [
+        (profile, payload, payload) for payload in (0.0, 4.0)
+        for profile in ('com_bangbang', 'platform_quintic', 'com_shaped')] + [
+        ('com_bangbang', 4.0, 0.0)]
     for key in ('profile', 'payload', 'model_peak_force', 'sim_peak_force',
                 'model_peak_moment', 'sim_peak_moment', 'sim_static_force', 'weight',
-                'max_joint_tracking_error'):
+                'max_joint_tracking_error', 'model_frame_residual_amplitude',
+                'wrench_frame_residual_amplitude'):
         assert all(key in row for row in rows), key
     assert figure.read_bytes().startswith(b'\x89PNG')
 

@@ -10,7 +10,7 @@ import math
 import time
 
 from delta_balance import protocol
-from delta_balance.model.description import GRAVITY
+from delta_balance.model.description import config_directory, GRAVITY
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import support
 from delta_balance.nodes.sim_node import SimNode
@@ -234,3 +234,16 @@ def test_validates_its_parameters(make_probe, rclpy_context):
         assert sim.get_parameter(name).value == old
     [result] = sim.set_parameters([Parameter('start_tolerance', value=0.1)])
     assert result.successful and sim.get_parameter('start_tolerance').value == 0.1
+
+
+def test_a_compliant_frame_needs_a_frame_section_and_then_executes(make_probe, rclpy_context,
+                                                                   robot):
+    light = str(config_directory() / 'light_delta.yaml')  # a description without a frame
+    with pytest.raises(InvalidParameterValueException, match='has no frame section'):
+        SimNode(context=rclpy_context, parameter_overrides=[
+            Parameter('robot_config', value=light), Parameter('compliant_frame', value=True)])
+    probe = make_probe(compliant_frame=True)
+    accepted = probe.send(hold_message(robot, probe.joint_state.position))
+    assert accepted['message'] == 'accepted'
+    done = probe.status(accepted['trajectory_id'], 'done')
+    assert done['saturated'] == 'false'

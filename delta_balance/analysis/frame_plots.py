@@ -1,14 +1,14 @@
 """
-The residual vibration a move leaves on the frame, against the frequency of one mode.
+Figures of the frame: a move's residual against a mode's frequency; measured displacements.
 
-One mode along x, with the damping and modal mass of the robot's first frame mode, swept in
-frequency under the paper's move: the figure behind the README's frame section.
+The sweep: one mode along x, with the damping and modal mass of the robot's first frame
+mode, swept in frequency under the paper's move (the README's frame section).
 """
 
 import math
 
 from delta_balance.model.description import RobotDescriptionError
-from delta_balance.model.frame_response import residual_spectrum
+from delta_balance.model.frame_response import modal_response, residual_spectrum
 from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE
 from delta_balance.planning.planner import plan_move
 import numpy as np
@@ -70,3 +70,55 @@ def plot_residual_sweep(robot, path, frequencies=SWEEP_FREQUENCIES):
     axis.grid(True, which='both', alpha=0.3)
     axis.legend(fontsize='small', loc='upper center', bbox_to_anchor=(0.6, 1.0))
     figure.savefig(path, dpi=120)
+
+
+FREE_VIBRATION = 1.0  # s of free vibration drawn after each move
+
+
+def plot_frame_displacements(measured, frame, folder, names=None):
+    """
+    Write one figure per payload of each mode's displacement against time; return the paths.
+
+    The displacement is the frame's response to each measured move's tared shaking force,
+    then its free vibration for FREE_VIBRATION s; one panel per mode, every move overlaid,
+    the settle tolerance dashed.  ``names`` as in commands.analyze.plot_moves.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot
+
+    names = names or {}
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for payload in sorted({metrics.move.payload for metrics in measured}):
+        figure, axes = pyplot.subplots(len(frame.modes), 1, sharex=True, squeeze=False,
+                                       figsize=(7.0, 2.2 * len(frame.modes) + 0.8))
+        for metrics in measured:
+            move = metrics.move
+            if move.payload != payload or metrics.samples < 2:
+                continue
+            step = float(np.median(np.diff(metrics.time)))
+            tail = metrics.time[-1] + step * np.arange(1, round(FREE_VIBRATION / step))
+            t = np.concatenate([metrics.time, tail])
+            response = modal_response(frame, t, np.vstack([metrics.force,
+                                                           np.zeros((len(tail), 3))]))
+            name = names.get(move.trajectory_id, f'move {move.trajectory_id}')
+            for axis, displacement in zip(axes[:, 0], response.displacements.T):
+                axis.plot(t, 1e6 * displacement, linewidth=1.0, label=f'{move.profile} ({name})')
+        for axis, mode in zip(axes[:, 0], frame.modes):
+            for sign in (1.0, -1.0):
+                axis.axhline(sign * 1e6 * frame.settle_tolerance, color='0.5', linestyle='--',
+                             linewidth=0.8)
+            axis.set_ylabel(f'{mode.frequency:g} Hz along {np.round(mode.direction, 2).tolist()}'
+                            '\ndisplacement (um)', fontsize='small')
+            axis.grid(True, alpha=0.3)
+        axes[0, 0].set_title(f'Frame displacement, payload {payload:g} kg '
+                             '(dashed: settle tolerance)')
+        axes[0, 0].legend(fontsize='x-small')
+        axes[-1, 0].set_xlabel('time from the start of the move (s)')
+        figure.tight_layout()
+        path = folder / f'frame_payload_{payload:g}kg.png'
+        figure.savefig(path, dpi=120)
+        pyplot.close(figure)
+        paths.append(path)
+    return paths

@@ -21,6 +21,7 @@ import sys
 import time
 
 from delta_balance.analysis.bags import read_bag
+from delta_balance.analysis.frame_plots import plot_frame_displacements
 from delta_balance.analysis.shaking import measure_moves
 from delta_balance.cell import CellError, move_names, paper_scenario, progress_line, results_table
 from delta_balance.commands.analyze import plot_moves
@@ -121,9 +122,12 @@ def report(results, output):
           f'moves; peak forces recomputed from it differ from the live ones by at most '
           f'{max(gaps, default=float("nan")):.3g} N')
     moves = {str(result.trajectory_id) for result in results if result.move.kind != 'home'}
-    for path in plot_moves([metrics for metrics in measured
-                            if metrics.move.trajectory_id in moves], output / 'figures',
-                           names=move_names(results)):
+    shown = [metrics for metrics in measured if metrics.move.trajectory_id in moves]
+    paths = plot_moves(shown, output / 'figures', names=move_names(results))
+    if robot.frame is not None:
+        paths += plot_frame_displacements(shown, robot.frame, output / 'figures',
+                                          names=move_names(results))
+    for path in paths:
         print(f'wrote {path}')
 
 

@@ -12,6 +12,7 @@ import threading
 import time
 
 from delta_balance import protocol
+from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import (check_payload, GRAVITY, load_robot,
                                              RobotDescriptionError)
 from delta_balance.model.kinematics import inverse_kinematics
@@ -26,6 +27,7 @@ from delta_balance.sim.scene import planned_com_path, robot_scene
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -64,6 +66,8 @@ PARAMETERS = (
     parameters.Spec('real_time', True, 'pace the physics to the wall clock (false: as fast as '
                     'possible, with /clock)', read_only=True),
     parameters.Spec('gui', False, 'open the PyBullet window', read_only=True),
+    parameters.Spec('compliant_frame', False, "hang the robot from the frame section's modes "
+                    'of the robot description (false: the pinned force plate)', read_only=True),
     parameters.Spec('start_tolerance', 0.05, 'largest gap, rad, between the first point of a '
                     'trajectory and the joints (a larger one is a jump and is refused)',
                     limits=(0.0, 1.0)),
@@ -80,7 +84,14 @@ class SimNode(Node):
         values = parameters.declare(self, PARAMETERS)
         self.robot = load_robot(values['robot_config'] or None)
         self.rate, self.real_time = values['rate'], values['real_time']
-        self._sim = DeltaSim(self.robot, rate=self.rate, gui=values['gui'])
+        if values['compliant_frame'] and self.robot.frame is None:
+            raise InvalidParameterValueException(
+                'compliant_frame', True, f'{self.robot.source} has no frame section')
+        try:
+            self._sim = DeltaSim(self.robot, rate=self.rate, gui=values['gui'],
+                                 frame=self.robot.frame if values['compliant_frame'] else None)
+        except DeltaBalanceError as error:  # a frame this rate cannot simulate, say
+            raise InvalidParameterValueException('rate', self.rate, str(error)) from None
 
         self._description = self.create_publisher(String, protocol.ROBOT_DESCRIPTION,
                                                   support.LATCHED)

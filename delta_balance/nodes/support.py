@@ -5,6 +5,7 @@ The topic names and the status vocabulary are :mod:`delta_balance.protocol`'s.
 """
 
 import argparse
+import signal
 import sys
 
 from builtin_interfaces.msg import Time
@@ -118,6 +119,10 @@ def run_node(node_class, description, argv=None):
         epilog=f'ROS arguments follow --ros-args, e.g. --ros-args --params-file '
                f'config/{node_class.EXECUTABLE}.yaml -r __ns:={NAMESPACE}')
     parser.parse_args(remove_ros_args(argv)[1:])
+    # rclpy's SIGINT handler shuts the context down (spin then ends between callbacks) and
+    # chains to the handler it replaces: Python's would raise KeyboardInterrupt anywhere,
+    # in the middle of a bag record too.  Ignored, the signal only takes rclpy's clean path.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     rclpy.init(args=with_default_namespace(argv))
     node = None
     try:

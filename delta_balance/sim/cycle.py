@@ -22,6 +22,7 @@ from delta_balance.sim.simulator import DeltaSim
 import numpy as np
 
 ARRIVAL_TOLERANCE = 1e-4  # m: the platform is steady at a pick or place within this
+ARRIVAL_TAIL = 0.01  # s simulated past the cycle: the frame's free vibration on arrival
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,7 @@ def simulate_cycle(robot, cycle, rate=1000.0, frame=None):
     """Run one period of ``cycle`` (from the pick, at rest) on ``robot``; see the module doc."""
     stages = cycle.stages()
     trajectory = _joint_trajectory(robot, stages)
-    steps = math.ceil(cycle.cycle_time * rate - 1e-9)
+    steps = math.ceil((cycle.cycle_time + ARRIVAL_TAIL) * rate - 1e-9)
     commands = trajectory.sample(np.arange(steps + 1) / rate)[0]
     velocity_commands = np.diff(commands, axis=0) * rate
     loads = {}
