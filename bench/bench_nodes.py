@@ -3,8 +3,8 @@ Benchmark: the node suite over DDS as the demo runs it (goal: goal-to-trajectory
 
 Starts planner_node, sim_node and monitor_node as processes (config/ parameter files, sim in
 real time), homes the robot, then plays GOALS moves of the paper's move out and back with
-the balanced profile, one at a time as the cell does.  Prints the latency from a goal's
-stamp to the DDS receive time of its trajectory here (planning included: the profile and
+the balanced profile, then again with com_shaped, one at a time as the cell does.  Prints
+the latency from a goal's stamp to the DDS receive time of its trajectory here (planning included: the profile and
 the baseline) and the part of it until the planner stamped its status; and, from the bag
 the monitor wrote, the wrench rate it received, how many physics steps it missed, the
 spacing of arrivals and how far the sim lagged the wall clock.
@@ -23,7 +23,7 @@ from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
 from delta_balance.nodes.cell_controller import CellController
 from delta_balance.nodes.support import with_default_namespace
-from delta_balance.planning.paper import BALANCED, PAPER_MOVE
+from delta_balance.planning.paper import BALANCED, PAPER_MOVE, SHAPED
 from geometry_msgs.msg import PointStamped
 import numpy as np
 import rclpy
@@ -44,9 +44,9 @@ def stamp_ns(stamp):
     return stamp.sec * NANOSECONDS + stamp.nanosec
 
 
-def play(folder):
+def play(folder, profile):
     """
-    Run the moves against the node processes.
+    Run the moves of ``profile`` against the node processes.
 
     Returns the stamps of the goals and of the planner's statuses, the receive times of the
     trajectories (ns, the last GOALS of each), the move results and the wall time.
@@ -66,7 +66,7 @@ def play(folder):
         controller.create_subscription(
             JointTrajectory, protocol.JOINT_TRAJECTORY,
             lambda _, info: trajectories.append(info['received_timestamp']), support.RELIABLE)
-        moves = [CellMove(BALANCED, 0.0, goal, PAPER_MOVE.duration, kind)
+        moves = [CellMove(profile, 0.0, goal, PAPER_MOVE.duration, kind)
                  for _ in range(GOALS // 2)
                  for goal, kind in ((PAPER_MOVE.goal, 'out'), (PAPER_MOVE.start, 'back'))]
         try:
@@ -87,11 +87,17 @@ def play(folder):
 
 def main():
     os.environ.update(ros_environment(os.environ))
-    with tempfile.TemporaryDirectory(prefix='bench_nodes_') as folder:
-        folder = Path(folder)
-        goals, planned, trajectories, results, wall = play(folder)
-        contents = read_bag(folder / 'bag', load_robot().joint_names)
-    print(f'{len(results)} moves (homing included) in {wall:.1f} s, '
+    for profile in (BALANCED, SHAPED):
+        with tempfile.TemporaryDirectory(prefix='bench_nodes_') as folder:
+            folder = Path(folder)
+            goals, planned, trajectories, results, wall = play(folder, profile)
+            contents = read_bag(folder / 'bag', load_robot().joint_names)
+        report(profile, goals, planned, trajectories, results, wall, contents)
+
+
+def report(profile, goals, planned, trajectories, results, wall, contents):
+    """Print the latency figures of one run and what the monitor recorded of it."""
+    print(f'{profile}: {len(results)} moves (homing included) in {wall:.1f} s, '
           f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, {os.cpu_count()} cores')
     print(f'goal -> trajectory over DDS, {len(goals)} goals, ms: '
           f'{percentiles(trajectories - goals, 1e-6)} (goal: p95 <= 10)')

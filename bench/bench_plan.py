@@ -78,6 +78,42 @@ def main():
           f' Hz, bands of {bands} frequencies:')
     print(f'  frame_figures         median {figures * 1e3:8.3f} ms  (goal: well under 0.3 ms)')
     print(f'  plan_move + figures   median {total * 1e3:8.3f} ms  (goal: <= 1 ms)')
+    shaped_plans(robot, move)
+
+
+def shaped_plans(robot, move):
+    """com_shaped beside com_bangbang: the LP solved anew, then a repeated move from the cache."""
+    from delta_balance.planning import shaped
+
+    def bangbang():
+        return plan_move(robot, move.start, move.goal, move.duration)
+
+    def shaped_anew():
+        shaped.clear_cache()
+        return plan_move(robot, move.start, move.goal, move.duration, profile='com_shaped')
+
+    def shaped_cached():
+        return plan_move(robot, move.start, move.goal, move.duration, profile='com_shaped')
+
+    law = shaped.shaped_law  # the LP alone, without the planner around it
+    plan = bangbang()
+    displacement = plan.com_positions[-1] - plan.com_positions[0]
+    frame = robot.frame
+
+    def lp_alone():
+        shaped.clear_cache()
+        return law(move.duration, 1000.0, plan.moving_mass, displacement, frame.modes,
+                   frame.frequency_uncertainty, frame.residual_tolerance)
+
+    print('com_shaped, paper move at 1 kHz, default frame (3 modes, +-10 %), one run:')
+    print(f'  com_bangbang plan_move         median {median_seconds(bangbang, 100) * 1e3:7.3f} ms')
+    print(f'  com_shaped LP alone (no cache) median {median_seconds(lp_alone, 30) * 1e3:7.3f} ms'
+          '  (goal: <= 20 ms)')
+    print(f'  com_shaped plan_move, LP anew  median {median_seconds(shaped_anew, 30) * 1e3:7.3f}'
+          ' ms')
+    shaped_cached()
+    cached = median_seconds(shaped_cached, 100)
+    print(f'  com_shaped plan_move, cached   median {cached * 1e3:7.3f} ms  (goal: <= 1.2 ms)')
 
 
 if __name__ == '__main__':
