@@ -4,10 +4,10 @@ Benchmark: the node suite over DDS as the demo runs it (goal: goal-to-trajectory
 Starts planner_node, sim_node and monitor_node as processes (config/ parameter files, sim in
 real time), homes the robot, then plays GOALS moves of the paper's move out and back with
 the balanced profile, then again with com_shaped, one at a time as the cell does.  Prints
-the latency from a goal's stamp to the DDS receive time of its trajectory here (planning included: the profile and
-the baseline) and the part of it until the planner stamped its status; and, from the bag
-the monitor wrote, the wrench rate it received, how many physics steps it missed, the
-spacing of arrivals and how far the sim lagged the wall clock.
+the latency from a goal's stamp to the DDS receive time of its trajectory here (planning
+included: the profile and the baseline) and the part of it until the planner stamped its
+status; and, from the bag the monitor wrote, the wrench rate it received, how many physics
+steps it missed, the spacing of arrivals and how far the sim lagged the wall clock.
 """
 
 import os
