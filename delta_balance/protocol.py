@@ -50,6 +50,7 @@ class Event:
     REJECTED = 'rejected'        # sim, ERROR: a trajectory will not (``reason``)
     EXECUTING = 'executing'      # sim, OK: its first step ran
     DONE = 'done'                # sim, OK: its last point was reached
+    CARRYING = 'carrying'        # sim, OK: from this step on it carries ``payload`` kg
     MOVE = 'move'                # monitor metrics: the figures of one executed move
     RECORDING = 'recording'      # monitor status, OK
     NOT_RECORDING = 'not recording'  # monitor status, ERROR (``error``)

@@ -226,7 +226,7 @@ class Probe:
         for status in array.status:
             values = {value.key: value.value for value in status.values}
             values.update(message=status.message, level=status.level, name=status.name,
-                          trajectory_id=int(values['trajectory_id']),
+                          trajectory_id=int(values.get('trajectory_id', -1)),
                           stamp=array.header.stamp.sec * NANOSECONDS
                           + array.header.stamp.nanosec)
             self.statuses.append(values)

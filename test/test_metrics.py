@@ -238,3 +238,12 @@ def test_the_sample_buffer_keeps_the_latest_rows_in_order():
         buffer.append((value, -value))
     np.testing.assert_array_equal(buffer.rows()[:, 0], [3, 4, 5, 6])
     assert buffer.latest[0] == 6 and buffer.oldest[0] == 3
+
+
+def test_a_new_payload_starts_the_rest_window_again():
+    events = (samples(1.0, 1.2) + [status(101.15, SIM, 'carrying', stamp=1.15, payload=4.0),
+                                   status(101.2, SIM, 'executing', stamp=1.2, trajectory_id=1)]
+              + samples(1.201, 1.3) + [status(101.3, SIM, 'done', stamp=1.3, trajectory_id=1)])
+    (move,) = feed(MoveSegmenter(), events)
+    assert move.rest_start == 1.15  # the tare takes no sample at the old weight
+    assert offline(events) == [move]

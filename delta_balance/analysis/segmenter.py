@@ -68,6 +68,8 @@ class MoveSegmenter:
                 predicted_peak_moment=_number(plan.get(Key.PREDICTED_PEAK_MOMENT)))
         elif status.message == Event.DONE and self._active is not None:
             ended.append(self._close(stamp, interrupted=False))
+        elif status.message == Event.CARRYING and self._active is None:
+            self._rest_start = max(self._rest_start, stamp)  # the old weight is no rest
         return ended
 
     def on_sample(self, receive_time, stamp):

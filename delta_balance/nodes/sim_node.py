@@ -220,6 +220,7 @@ class SimNode(Node):
             self._payload_changed = False
         if payload is not None:
             self._sim.set_payload(payload)
+            self._publish_status(DiagnosticStatus.OK, Event.CARRYING, payload=payload)
         step_start_ns = self.now_ns()
         command = (self._hold, np.zeros(3))
         if execution is not None and execution.start_ns is None:
