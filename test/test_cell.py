@@ -103,7 +103,7 @@ def test_the_bag_holds_every_topic_and_every_step_of_the_move(cell_run):
     assert set(counts) == TOPICS
     trajectory_id = str(cell_run['result'].trajectory_id)
     sim = [status for status in statuses_of(messages, '/delta/sim/status')
-           if status['trajectory_id'] == trajectory_id]
+           if status.get('trajectory_id') == trajectory_id]
     assert [status['message'] for status in sim] == ['accepted', 'executing', 'done']
     start, end = sim[1]['stamp'], sim[2]['stamp']
     steps = round((end - start) * RATE / NANOSECONDS) + 1

@@ -58,7 +58,8 @@ def test_a_goal_to_one_cell_moves_only_that_cell_and_each_monitor_records_its_ow
         results = cell_a.play([home, move])
         assert results[-1].peak_force == pytest.approx(results[-1].predicted_peak_force,
                                                        rel=0.01)
-        assert other.get_publisher_count() == 1  # cell_b's sim is up, on its own topics
+        # cell_b's sim is up, on its own topics
+        cell_a.spin_until(lambda: other.get_publisher_count() == 1, "cell_b's joint states", 30)
         statuses = cell_a.statuses['sim/status']
         assert statuses and all(array.status[0].name == 'delta_balance/sim'
                                 for array in statuses)

@@ -50,7 +50,7 @@ def test_the_legends_number_the_moves_as_the_progress_lines(monkeypatch, tmp_pat
             f'{profile} (move {index}, {kind})')
     assert legends == {name: labels[1:] if name.startswith('shaking_payload_0kg') else labels
                        for name, labels in numbers.items()}  # the homing move is not drawn
-    assert legends['shaking_payload_4kg.png'][0] == 'platform_quintic (move 6, out)'
+    assert legends['shaking_payload_4kg.png'][0] == 'platform_quintic (move 8, out)'
     # Without the names, the trajectory ids, one ahead: what the demo drew before.
     plot_moves(outward_and_back, tmp_path)
-    assert legends['shaking_payload_4kg.png'][0] == 'platform_quintic (move 7)'
+    assert legends['shaking_payload_4kg.png'][0] == 'platform_quintic (move 9)'

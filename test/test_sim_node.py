@@ -8,6 +8,7 @@ does not run in real time, which makes the moves quick; every wait is on a condi
 
 import math
 import time
+import xml.etree.ElementTree as ElementTree
 
 from delta_balance import protocol
 from delta_balance.model.description import config_directory, GRAVITY
@@ -24,7 +25,7 @@ from rclpy.qos import qos_profile_sensor_data
 from ros_helpers import hold_message, plan_message, trajectory_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
 TIMEOUT = 60.0  # s of wall time for any one condition, generous for a loaded 2-core CI
 NANOSECONDS = 1_000_000_000
@@ -247,3 +248,16 @@ def test_a_compliant_frame_needs_a_frame_section_and_then_executes(make_probe, r
     assert accepted['message'] == 'accepted'
     done = probe.status(accepted['trajectory_id'], 'done')
     assert done['saturated'] == 'false'
+
+
+def test_robot_description_carries_the_urdf_the_sim_builds(make_probe, robot):
+    probe = make_probe()
+    received = []
+    probe.node.create_subscription(String, protocol.ROBOT_DESCRIPTION, received.append,
+                                   support.LATCHED)  # as robot_state_publisher's readers
+    probe.spin_until(lambda: received, 'the latched robot_description')
+    urdf = ElementTree.fromstring(received[0].data)
+    assert urdf.tag == 'robot' and urdf.get('name') == robot.name
+    revolute = [joint.get('name') for joint in urdf.iter('joint')
+                if joint.get('type') == 'revolute']
+    assert revolute == list(robot.joint_names)
