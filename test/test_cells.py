@@ -76,7 +76,9 @@ def test_a_goal_to_one_cell_moves_only_that_cell_and_each_monitor_records_its_ow
     executed = {cell: [status.message for status in contents.statuses
                        if status.message in ('executing', 'done')]
                 for cell, contents in bags.items()}
-    assert executed['cell_a'] == ['executing', 'done'] * 2  # homing and the move
+    # the homing move (sent again if the chain did not answer it yet) and the move
+    assert len(executed['cell_a']) >= 4
+    assert executed['cell_a'] == ['executing', 'done'] * (len(executed['cell_a']) // 2)
     assert executed['cell_b'] == []
     positions = bags['cell_b'].joints.positions
     assert positions.max(axis=0) - positions.min(axis=0) == pytest.approx([0, 0, 0], abs=1e-9)
