@@ -16,10 +16,12 @@ from delta_balance.analysis.records import finite_or_none
 from delta_balance.planning.paper import (BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS,
                                           reduction, SHAPED)
 from delta_balance.protocol import Key, TRUE
+import numpy as np
 
 # What the paper reports from its ADAMS simulation: peak reductions of the balanced move.
 PAPER_FORCE_REDUCTION = 0.305
 PAPER_MOMENT_REDUCTION = 0.272
+GAP = 1e-3  # s: a request that starts this much after the one before ended started late
 
 
 class CellError(RuntimeError):
@@ -164,6 +166,10 @@ def results_table(results, baseline=BASELINE):
     return lines
 
 
+def _mean(values):
+    return float(np.mean(values)) if len(values) else math.nan
+
+
 def _short(profile):
     """com_bangbang -> bangbang, the name a reduction row has room for."""
     return profile.partition('_')[2]
@@ -171,3 +177,74 @@ def _short(profile):
 
 def _point(values):
     return '(' + ', '.join(f'{value:g}' for value in values) + ')'
+
+
+@dataclass(frozen=True)
+class CycleReport:
+    """
+    What the suite said of a run of pick-and-place requests over the topics.
+
+    ``requests`` are the planner's ``queued`` values of each request, ``starts`` the sim's
+    stamp (s) of each request's first move starting, ``moves`` the monitor's metrics of every
+    move in order and ``object_changes`` (stamp s, kg) each object the sim took or let go.
+    The steady cycle is from the second request on: the first one comes from elsewhere.
+    """
+
+    profile: str
+    requests: tuple
+    starts: tuple
+    moves: tuple
+    object_changes: tuple
+
+    @property
+    def periods(self):
+        """Return (planned, measured) times from each request's start to the next one's, s."""
+        planned = np.array([float(request[Key.DURATION]) for request in self.requests[:-1]])
+        return planned, np.diff(self.starts)
+
+    @property
+    def gaps(self):
+        """Return how late each request started after the one before had ended, s (> 1 ms)."""
+        planned, measured = self.periods
+        late = measured - planned
+        return late[late > GAP]
+
+    @property
+    def planned_cycle_time(self):
+        """Mean planned period of the steady requests (the second one on), s."""
+        return _mean(self.periods[0][1:])
+
+    @property
+    def measured_cycle_time(self):
+        return _mean(self.periods[1][1:])
+
+    @property
+    def worst_cycle_time_error(self):
+        """Largest |measured - planned| / planned period of the steady requests."""
+        planned, measured = (values[1:] for values in self.periods)
+        return float(np.max(np.abs(measured - planned) / planned)) if len(planned) else math.nan
+
+    def figure(self, key, values=None, worst=max):
+        """Worst ``key`` over the moves' metrics (or ``values``), NaN if none has it."""
+        numbers = [float(row[key]) for row in (self.moves if values is None else values)
+                   if key in row]
+        return worst(numbers) if numbers else math.nan
+
+    def lines(self):
+        """Return the cycle's figures, planned and measured, as the controller prints them."""
+        residual = Key.FRAME_WORST_RESIDUAL_AMPLITUDE
+        return [
+            f'{self.profile}: {len(self.requests)} pick and places, {len(self.moves)} moves '
+            'measured',
+            f'  cycle time {self.planned_cycle_time:.4f} s planned, '
+            f'{self.measured_cycle_time:.4f} s measured ({60.0 / self.planned_cycle_time:.1f} '
+            f'and {60.0 / self.measured_cycle_time:.1f} cycles/min); worst cycle '
+            f'{100.0 * self.worst_cycle_time_error:.2f} % off its plan; '
+            + (f'{len(self.gaps)} requests started late (planned after the moves before them '
+               f'had ended), by up to {self.gaps.max():.3f} s' if len(self.gaps) else
+               'every request started as the one before ended'),
+            f'  peak shaking force {self.figure(Key.PREDICTED_PEAK_FORCE, self.requests):.1f} N '
+            f'planned, {self.figure(Key.PEAK_FORCE):.1f} N measured',
+            f'  frame residual on arrival '
+            f'{1e6 * self.figure(Key.PREDICTED + residual, self.requests):.1f} um '
+            f'planned, {1e6 * self.figure(residual):.1f} um measured (worst over modes and moves)']

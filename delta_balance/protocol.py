@@ -23,6 +23,14 @@ CLOCK = '/clock'                         # rosgraph_msgs/Clock, when the sim is 
 ROBOT_DESCRIPTION = 'robot_description'  # std_msgs/String, latched: the URDF the sim builds
 MARKERS = 'markers'                      # visualization_msgs/MarkerArray, sim -> viewers, 30 Hz
 SHAKING_WRENCH = 'monitor/shaking_wrench'  # geometry_msgs/WrenchStamped: tared, about O
+CYCLE = 'cycle'                          # sensor_msgs/MultiDOFJointState, in -> planner
+OBJECT_SCHEDULE = 'object_schedule'      # trajectory_msgs/JointTrajectory, planner -> sim
+
+# A cycle request names its entries (joint_names) in this order: the pick and the place
+# (translations, m) and the lift above both (translation (0, 0, lift)); the object's weight
+# is the pick's wrench, force.z = -object_mass g.  The object schedule has one joint:
+CYCLE_ENTRIES = ('pick', 'place', 'lift')
+OBJECT_JOINT = 'object_mass'             # kg the gripper holds from each point's time on
 
 
 class Level:
@@ -45,6 +53,8 @@ class Event:
     """The ``message`` of a status: what happened."""
 
     PLANNED = 'planned'          # planner, OK: a goal became a trajectory
+    QUEUED = 'queued'            # planner, OK: a cycle request was planned; its moves follow
+    ABORTED = 'aborted'          # planner, ERROR: the moves of the queued cycles are dropped
     REFUSED = 'refused'          # planner, ERROR: 'refused: <reason>' (prefix)
     ACCEPTED = 'accepted'        # sim, OK: a trajectory will be executed
     REJECTED = 'rejected'        # sim, ERROR: a trajectory will not (``reason``)
@@ -77,6 +87,14 @@ class Key:
     SATURATED = 'saturated'
     LATE_STEPS = 'late_steps'
     MEASURING = 'measuring'    # monitor status: its streams and statuses are all heard
+    # A cycle request and its moves (planner), the object it carries (sim); times are stamps, s
+    CYCLE_ID = 'cycle_id'
+    MOVE = 'move'
+    MOVES = 'moves'
+    START_TIME = 'start_time'
+    ATTACH_TIME = 'attach_time'
+    RELEASE_TIME = 'release_time'
+    OBJECT_MASS = 'object_mass'
     # The frame's figures of a move, worst over modes (m, s), and each mode's residual (m):
     FRAME_RESIDUAL_AMPLITUDE = 'frame_residual_amplitude'
     FRAME_WORST_RESIDUAL_AMPLITUDE = 'frame_worst_residual_amplitude'  # over f (1 -+ u) too

@@ -4,11 +4,14 @@ Shared test helpers over DDS: the rig that plays the sim and the planner, messag
 rclpy is imported here, so only the node tests load it.
 """
 
+import math
 import time
 
 from builtin_interfaces.msg import Duration, Time
 from delta_balance import protocol
 from delta_balance.nodes import support
+from delta_balance.nodes.cycle_request import cycle_message
+from delta_balance.planning.cycle import LIFT, OBJECT_MASS, standard_cycle
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from helpers import START
@@ -233,3 +236,31 @@ class Probe:
 
     def _on_joint_state(self, message):
         self.joint_state = message
+
+
+def bad_cycle_requests(robot):
+    """Return (what is wrong, request, a word of its refusal) for each input refused."""
+    pick, place = standard_cycle(robot)
+    far = pick + np.array([2.0, 0.0, 0.0])
+    edge = np.array([0.5, 0.0, -0.8])  # reachable, but not 0.3 m above it
+    turned = cycle_message(pick, place, LIFT, OBJECT_MASS)
+    turned.transforms[0].rotation.z, turned.transforms[0].rotation.w = math.sin(0.1), \
+        math.cos(0.1)
+    nan_place = cycle_message(pick, (place[0], math.nan, place[2]), LIFT, OBJECT_MASS)
+    return [
+        ('pick out of reach', cycle_message(far, place, LIFT, OBJECT_MASS), 'workspace'),
+        ('place out of reach', cycle_message(pick, far, LIFT, OBJECT_MASS), 'workspace'),
+        ('arch leaves the workspace', cycle_message(edge, -edge * [1, 1, -1], 0.3,
+                                                    OBJECT_MASS), 'arch from'),
+        ('lift 0', cycle_message(pick, place, 0.0, OBJECT_MASS), 'lift'),
+        ('lift < 0', cycle_message(pick, place, -0.01, OBJECT_MASS), 'lift'),
+        ('lift beyond reach', cycle_message(pick, place, 5.0, OBJECT_MASS), 'workspace'),
+        ('NaN', nan_place, 'not finite'),
+        ('inf lift', cycle_message(pick, place, math.inf, OBJECT_MASS), 'not finite'),
+        ('negative mass', cycle_message(pick, place, LIFT, -1.0), 'object_mass'),
+        ('mass above payload_max', cycle_message(pick, place, LIFT, robot.payload_max + 1.0),
+         'object_mass'),
+        ('another frame', cycle_message(pick, place, LIFT, OBJECT_MASS, frame_id='world'),
+         'frame'),
+        ('a turned tool', turned, 'cannot turn'),
+    ]

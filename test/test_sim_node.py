@@ -152,8 +152,8 @@ def test_a_flood_of_trajectories_leaves_the_running_move_and_the_node_alone(make
                                                  after['trajectory_id'])]
     assert support.RELIABLE.depth <= len(flood) <= FLOOD
     for (status, *more) in flood:
-        assert not more and (status['message'], status['reason']) == ('rejected', 'busy'), \
-            (status, more)
+        assert not more and status['message'] == 'rejected' \
+            and status['reason'].startswith('busy'), (status, more)
         assert status['stamp'] < done['stamp']
 
 

@@ -4,9 +4,10 @@ Cut the stream of statuses and wrench samples into executed moves (no ROS).
 A move runs from the simulator's ``executing`` status to its ``done``; it is *interrupted*
 when the simulator goes silent (no wrench for :data:`SILENCE_TIMEOUT`), restarts (its time
 stamps jump back, or it starts another trajectory), or the data end first.  Each move takes
-the profile, payload and predictions of the latest planner OK status received before the
-simulator accepted it.  The monitor feeds it live, ``segment_moves`` from a bag, in the same
-order.
+the profile, payload and predictions of its planner ``planned`` status: the one with the
+same ``start_time`` stamp for a future-stamped trajectory (cycles queue several; matched
+when it starts executing), else the latest received before the simulator accepted it.
+The monitor feeds it live, ``segment_moves`` from a bag, in the same order.
 """
 
 from dataclasses import replace
@@ -14,7 +15,7 @@ import itertools
 import math
 
 from delta_balance.analysis.records import ExecutedMove
-from delta_balance.protocol import Event, Key, Level, Source
+from delta_balance.protocol import Event, Key, Source
 
 SILENCE_TIMEOUT = 2.0  # s without a wrench sample during a move: the simulator is gone
 
@@ -31,7 +32,9 @@ class MoveSegmenter:
     def __init__(self, silence_timeout=SILENCE_TIMEOUT):
         self.silence_timeout = silence_timeout
         self._plan = {}  # values of the latest planner OK status
-        self._accepted = {}  # trajectory id -> the plan it was accepted with
+        self._stamped_plans = {}  # start_time text -> values, of future-stamped moves
+        # trajectory id -> (its start_time stamp text, the latest plan when it was accepted)
+        self._accepted = {}
         self._active = None  # the ExecutedMove being executed, its end still unknown
         self._started = -math.inf  # when its executing status came
         self._last_receive = self._last_stamp = -math.inf
@@ -44,21 +47,26 @@ class MoveSegmenter:
 
     def on_status(self, status):
         ended = self.check_silence(status.receive_time)
-        if status.name == Source.PLANNER and status.level == Level.OK:
+        if status.name == Source.PLANNER and status.message == Event.PLANNED:
             self._plan = status.values
+            if Key.START_TIME in status.values:
+                self._stamped_plans[status.values[Key.START_TIME]] = status.values
         if status.name != Source.SIM:
             return ended
         trajectory = status.values.get(Key.TRAJECTORY_ID, '')
         stamp = status.stamp if status.stamp > 0.0 else self._last_stamp
-        if status.message in (Event.ACCEPTED, Event.EXECUTING) and self._active is not None \
+        if status.message == Event.EXECUTING and self._active is not None \
                 and self._active.trajectory_id != trajectory:
             ended += self._interrupt()
         if status.message == Event.ACCEPTED:
-            self._accepted[trajectory] = self._plan
+            self._accepted[trajectory] = (status.values.get(Key.START_TIME), self._plan)
         elif status.message == Event.REJECTED:
             self._accepted.pop(trajectory, None)
         elif status.message == Event.EXECUTING and self._active is None:
-            plan = self._accepted.pop(trajectory, self._plan)
+            # by its stamp when it has one: by then its plan has come, whatever the order of
+            # the planner's and the simulator's statuses at acceptance
+            start_time, plan = self._accepted.pop(trajectory, (None, self._plan))
+            plan = self._stamped_plans.pop(start_time, plan)
             self._started = status.receive_time
             self._active = ExecutedMove(
                 trajectory_id=trajectory, start=stamp, end=math.nan, rest_start=self._rest_start,

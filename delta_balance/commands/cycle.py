@@ -13,13 +13,10 @@ import sys
 
 from delta_balance.cli import point, positive_float
 from delta_balance.model.description import load_robot
-from delta_balance.planning.cycle import CLEARANCE, DWELL, plan_cycle, ROW_NOTES, rows
+from delta_balance.planning.cycle import (ACROSS, BUDGET, CLEARANCE, DWELL, LIFT, OBJECT_MASS,
+                                          plan_cycle, ROW_NOTES, rows, standard_cycle)
 import numpy as np
 
-ACROSS = 0.305  # m between the pick and the place of the standard cycle
-LIFT = 0.025  # m
-OBJECT_MASS = 2.0  # kg
-BUDGET = 1000.0  # N
 # (title, key, width, format) of each column; residuals and sim columns may be None
 COLUMNS = (('profile', 'profile', 17, ''), ('motion s', 'motion_time', 8, '.4f'),
            ('settle s', 'settle_time', 8, '.4f'), ('cycle s', 'cycle_time', 7, '.4f'),
@@ -61,9 +58,9 @@ def add_arguments(parser):
 
 def run(args):
     robot = load_robot(args.robot)
-    across = np.array([ACROSS / 2.0, 0.0, 0.0])
-    pick = robot.home - across if args.pick is None else args.pick
-    place = robot.home + across if args.place is None else args.place
+    pick, place = standard_cycle(robot)
+    pick = pick if args.pick is None else args.pick
+    place = place if args.place is None else args.place
     names = rows() if args.profiles is None else args.profiles
     cycles = [plan_cycle(robot, pick, place, args.lift, args.object_mass,
                          args.max_shaking_force, row=name, dwell=args.dwell, rate=args.rate,

@@ -26,8 +26,12 @@ from delta_balance.analysis.shaking import measure_moves
 from delta_balance.cell import CellError, move_names, paper_scenario, progress_line, results_table
 from delta_balance.commands.analyze import plot_moves
 from delta_balance.model.description import config_directory, load_robot
+from delta_balance.planning.cycle import ACROSS, BUDGET, LIFT, OBJECT_MASS, standard_cycle
 
 NODES = ('planner_node', 'sim_node', 'monitor_node')
+# The short cycle section: the standard cycle over the topics, per profile.
+CYCLE_PROFILES = ('platform_quintic', 'com_bangbang', 'com_shaped')
+DEMO_CYCLES = 10
 STOP_TIMEOUT = 15.0  # s for a node to exit after SIGINT before it is killed
 _PR_SET_PDEATHSIG = 1
 
@@ -51,8 +55,13 @@ def run(args):
           f'output in {output}', flush=True)
     previous_sigterm = signal.signal(signal.SIGTERM, _interrupt)
     try:
-        results = run_nodes(environment, output)
+        results, cycles = run_nodes(environment, output)
         report(results, output)
+        print(f'\nPick and place over the topics: the standard cycle, {ACROSS * 1e3:g} mm '
+              f'across, {LIFT * 1e3:g} mm lift, {OBJECT_MASS:g} kg object, {BUDGET:g} N budget, '
+              'settling counted')
+        for cycle in cycles:
+            print('\n'.join(cycle.lines()))
     except CellError as error:
         print(f'demo: error: {error}\ndemo: the nodes logged to {output / "logs"}',
               file=sys.stderr)
@@ -100,8 +109,15 @@ def play_scenario(watch):
                signal_handler_options=SignalHandlerOptions.NO)
     controller = CellController(context=context, watch=watch)
     try:
-        return controller.play(paper_scenario(), progress=lambda *figures: print(
+        results = controller.play(paper_scenario(), progress=lambda *figures: print(
             progress_line(*figures), flush=True))
+        pick, place = standard_cycle(load_robot())
+        cycles = []
+        for profile in CYCLE_PROFILES:
+            print(f'cycles: {DEMO_CYCLES} pick and places with {profile}...', flush=True)
+            cycles.append(controller.play_cycles(pick, place, LIFT, OBJECT_MASS, DEMO_CYCLES,
+                                                 profile, BUDGET))
+        return results, cycles
     finally:
         controller.destroy_node()
         context.try_shutdown()

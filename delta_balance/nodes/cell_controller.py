@@ -1,10 +1,12 @@
 """
-cell_controller: play the demo's scenario over the topics, as a PLC bridge would.
+cell_controller: play the demo's scenario, or pick-and-place cycles, over the topics.
 
-Waits until the planner, the sim and the monitor hear each other, then plays each move of
-:func:`delta_balance.cell.paper_scenario` (planner settings through its parameter service,
-payload latched, goal) and waits for the planner's status, the sim's ``accepted`` and
-``done`` and the monitor's metrics of that trajectory; prints the table.  Run it with
+Waits until the planner, the sim and the monitor hear each other, then, as a PLC bridge
+would, plays each move of :func:`delta_balance.cell.paper_scenario` (planner settings
+through its parameter service, payload latched, goal), waiting for the planner's status,
+the sim's ``accepted`` and ``done`` and the monitor's metrics of that trajectory, and prints
+the table.  With ``--cycles N`` it asks instead for N pick and places between two points,
+three requests ahead, and prints the cycle time and the frame's figures.  Run it with
 ``ros2 run delta_balance cell_controller`` next to the three nodes.
 """
 
@@ -13,11 +15,19 @@ import sys
 import time
 
 from delta_balance import protocol
-from delta_balance.cell import CellError, MoveResult, paper_scenario, progress_line, results_table
+from delta_balance.cell import (CellError, CycleReport, MoveResult, paper_scenario,
+                                progress_line, results_table)
+from delta_balance.cli import point, positive_float
+from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
-from delta_balance.protocol import Event, Key, TRUE
+from delta_balance.nodes.cycle_request import cycle_message
+from delta_balance.planning.cycle import (ACROSS, BUDGET, LIFT, OBJECT_MASS,
+                                          standard_cycle)
+from delta_balance.planning.planner import PROFILES
+from delta_balance.protocol import Event, Key, stamp_seconds, TRUE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
+import numpy as np
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.duration import Duration
@@ -25,7 +35,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64
 
 PLANNER, SIM, MONITOR = 'planner_node', 'sim_node', 'monitor_node'
@@ -38,6 +48,7 @@ SUBSCRIBERS = ((PLANNER, protocol.GOAL), (PLANNER, protocol.PAYLOAD_MASS),
 READY_TIMEOUT = 60.0  # s for the three nodes to start and discover each other
 STEP_TIMEOUT = 20.0  # s for each answer during a move
 HOMING_ANSWER_TIMEOUT = 2.0  # s for the sim's and the monitor's answers to a homing attempt
+REQUESTS_AHEAD = 3  # cycle requests out before the earliest is done: planning never waits
 
 
 class Unheard(CellError):
@@ -52,6 +63,8 @@ class CellController(Node):
         super().__init__('cell_controller', context=context)
         self._watch = watch
         self._goal = self.create_publisher(PointStamped, protocol.GOAL, support.RELIABLE)
+        self._cycle = self.create_publisher(MultiDOFJointState, protocol.CYCLE,
+                                            support.RELIABLE)
         self._payload = self.create_publisher(Float64, protocol.PAYLOAD_MASS,
                                               support.LATCHED)
         self._planner_parameters = self.create_client(SetParameters,
@@ -70,7 +83,9 @@ class CellController(Node):
             JointState, protocol.JOINT_STATES, self._on_joint_state, support.SENSOR_DATA)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self)
-        self._sent = {'payload': None, 'profile': None, 'move_duration': None}
+        self._sent = {'payload': None, 'profile': None, 'move_duration': None,
+                      'max_shaking_force': None}
+        self._ready = False
 
     def destroy_node(self):
         self._executor.shutdown()
@@ -93,13 +108,15 @@ class CellController(Node):
         This node's own publishers and subscriptions must have matched every endpoint it
         knows of; whether the nodes have matched each other it cannot see (see homing).
         """
+        if self._ready:
+            return
         for node, topic in SUBSCRIBERS:
             name = self.resolve_topic_name(topic)
             self.spin_until(lambda: any(
                 info.node_name == node
                 for info in self.get_subscriptions_info_by_topic(name)),
                 f'{node} to subscribe to {name}', timeout)
-        for publisher in (self._goal, self._payload):
+        for publisher in (self._goal, self._payload, self._cycle):
             self.spin_until(lambda: publisher.get_subscription_count() >= self.count_subscribers(
                 publisher.topic_name), f'{publisher.topic_name} to reach its subscribers',
                 timeout)
@@ -113,6 +130,7 @@ class CellController(Node):
                         f'{protocol.JOINT_STATES} from {SIM}', timeout)
         self.spin_until(self._monitor_is_measuring, f'{MONITOR} to hear the sim', timeout)
         self.destroy_subscription(self._joint_states)  # one proves the sim steps; 1 kHz costs
+        self._ready = True
 
     def play_move(self, move, timeout=STEP_TIMEOUT):
         """Play one move (a homing move until it is answered); return its MoveResult."""
@@ -130,15 +148,69 @@ class CellController(Node):
 
     def _send_settings(self, move, timeout):
         """Send the payload, then the planner's parameters, where they change."""
-        if self._sent['payload'] != move.payload:
-            self._payload.publish(Float64(data=move.payload))
+        self._send_payload(move.payload, timeout)
+        self.set_planner_parameters(profile=move.profile, move_duration=move.duration,
+                                    max_shaking_force=0.0)
+
+    def _send_payload(self, payload, timeout):
+        if self._sent['payload'] != payload:
+            self._payload.publish(Float64(data=payload))
             # Acknowledged by the planner and the sim before the goal goes: each takes its
             # payload before anything that arrives after it.
             if not self._payload.wait_for_all_acked(Duration(seconds=timeout)):
                 raise CellError(f'timed out after {timeout:g} s waiting for the payload '
-                                f'{move.payload:g} kg to be acknowledged')
-            self._sent['payload'] = move.payload
-        self.set_planner_parameters(profile=move.profile, move_duration=move.duration)
+                                f'{payload:g} kg to be acknowledged')
+            self._sent['payload'] = payload
+
+    def play_cycles(self, pick, place, lift, object_mass, cycles, profile, max_shaking_force,
+                    progress=None, timeout=STEP_TIMEOUT):
+        """
+        Ask for ``cycles`` pick and places and follow every move to its metrics.
+
+        The tool carries no payload of its own.  REQUESTS_AHEAD requests are out at any
+        time, the next one sent when the earliest is done; ``progress(index, count,
+        queued)`` after each.  Returns the :class:`CycleReport`; a refused request, a
+        rejected move or aborted cycles raise CellError.
+        """
+        self.wait_until_ready()
+        self._send_payload(0.0, timeout)
+        self.set_planner_parameters(profile=profile, max_shaking_force=float(max_shaking_force))
+        log = CycleLog(self.statuses)
+        request = cycle_message(pick, place, lift, object_mass)
+        deadline = time.monotonic() + READY_TIMEOUT
+        while not log.answers:  # a transient refusal (the chain not answering yet): again
+            self._cycle.publish(request)
+            self.spin_until(lambda: log.read() and (log.answers or log.transient),
+                            'the planner to answer the first cycle request', timeout)
+            if log.transient and time.monotonic() > deadline:
+                raise CellError(f'cycle request 1: {log.transient[-1]["message"]}')
+            log.transient.clear()
+        for _ in range(1, min(REQUESTS_AHEAD, cycles)):
+            self._cycle.publish(request)
+        sent, moves = min(REQUESTS_AHEAD, cycles), 0
+        for index in range(cycles):
+            answer = self.spin_until(lambda: log.read() and len(log.answers) > index
+                                     and log.answers[index],
+                                     f'the planner to answer cycle request {index + 1}', timeout)
+            if answer['message'] != Event.QUEUED:
+                raise CellError(f'cycle request {index + 1}: {answer["message"]}')
+            moves += int(answer[Key.MOVES])
+            self.spin_until(lambda: log.read() and len(log.done) >= moves,
+                            f'{SIM} to finish the moves of cycle request {index + 1}',
+                            timeout + float(answer[Key.DURATION]))
+            if sent < cycles:
+                self._cycle.publish(request)
+                sent += 1
+            if progress is not None:
+                progress(index + 1, cycles, answer)
+        self.spin_until(lambda: log.read() and all(trajectory in log.metrics
+                                                   for trajectory, _ in log.executing),
+                        f'{MONITOR} metrics of every move', timeout)
+        firsts = np.cumsum([0] + [int(answer[Key.MOVES]) for answer in log.answers[:-1]])
+        return CycleReport(profile, tuple(log.answers),
+                           tuple(log.executing[first][1] for first in firsts),
+                           tuple(log.metrics[trajectory] for trajectory, _ in log.executing),
+                           tuple(log.object_changes))
 
     def _run(self, move, timeout, answer_timeout):
         """Send the goal and follow it; ``answer_timeout`` for the sim's and monitor's."""
@@ -228,6 +300,52 @@ class CellController(Node):
         self._joint_state = message
 
 
+class CycleLog:
+    """
+    The statuses of a run of cycles, read once each from the controller's lists.
+
+    ``answers`` are the planner's answers to cycle requests, ``executing`` (trajectory id,
+    stamp s) and ``done`` the sim's moves, ``object_changes`` (stamp s, kg) its object,
+    ``metrics`` the monitor's by trajectory id.  :meth:`read` raises CellError on a
+    rejected move or aborted cycles.
+    """
+
+    def __init__(self, statuses):
+        self._statuses = statuses
+        self._read = {topic: len(received) for topic, received in statuses.items()}
+        self.answers, self.executing, self.done, self.object_changes = [], [], [], []
+        self.transient = []  # transient refusals of cycle requests, not answers
+        self.metrics = {}
+
+    def read(self):
+        """Take in what came since the last call; return True."""
+        for topic, received in self._statuses.items():
+            for array in received[self._read[topic]:]:
+                for status in array.status:
+                    self._take(topic, status_values(status), stamp_seconds(array.header.stamp))
+            self._read[topic] = len(received)
+        return True
+
+    def _take(self, topic, values, stamp):
+        message = values['message']
+        if topic == protocol.PLANNER_STATUS and Key.CYCLE_ID in values \
+                and message != Event.PLANNED:
+            (self.transient if values.get(Key.TRANSIENT) == TRUE else self.answers).append(values)
+        elif topic == protocol.PLANNER_STATUS and message == Event.ABORTED:
+            raise CellError(f'{PLANNER} aborted the cycles: {values[Key.REASON]}')
+        elif topic == protocol.SIM_STATUS and message == Event.REJECTED:
+            raise CellError(f'{SIM} rejected a move of the cycles: {values.get(Key.REASON)}')
+        elif topic == protocol.SIM_STATUS and message == Event.EXECUTING:
+            self.executing.append((values[Key.TRAJECTORY_ID], stamp))
+        elif topic == protocol.SIM_STATUS and message == Event.DONE:
+            self.done.append(values[Key.TRAJECTORY_ID])
+        elif topic == protocol.SIM_STATUS and message == Event.CARRYING \
+                and Key.OBJECT_MASS in values:
+            self.object_changes.append((stamp, float(values[Key.OBJECT_MASS])))
+        elif topic == protocol.MONITOR_METRICS:
+            self.metrics[values[Key.TRAJECTORY_ID]] = values
+
+
 def status_values(status):
     """Return a DiagnosticStatus as a dict: its key/values, ``message`` and ``level``."""
     values = {pair.key: pair.value for pair in status.values}
@@ -236,15 +354,39 @@ def status_values(status):
 
 
 def main(argv=None):
-    """Play the paper's scenario against running nodes and print the table."""
+    """Play the paper's scenario, or ``--cycles``, against running nodes; print the table."""
     argv = sys.argv if argv is None else argv
     parser = argparse.ArgumentParser(
         prog='cell_controller', description=__doc__.strip().splitlines()[0],
         epilog='ROS arguments follow --ros-args, e.g. -r __ns:=/cell_a')
-    parser.parse_args(remove_ros_args(argv)[1:])
+    parser.add_argument('--cycles', type=int, metavar='N',
+                        help='run N pick and places instead of the paper scenario')
+    parser.add_argument('--pick', type=point, metavar='X,Y,Z',
+                        help=f'pick point, m (default: home - ({ACROSS / 2:g}, 0, 0))')
+    parser.add_argument('--place', type=point, metavar='X,Y,Z',
+                        help=f'place point, m (default: home + ({ACROSS / 2:g}, 0, 0))')
+    parser.add_argument('--lift', type=float, default=LIFT, metavar='M',
+                        help=f'lift above the pick and the place, m (default {LIFT:g})')
+    parser.add_argument('--object-mass', type=float, default=OBJECT_MASS, metavar='KG',
+                        help=f'mass carried from the pick to the place (default {OBJECT_MASS:g})')
+    parser.add_argument('--max-shaking-force', type=positive_float, default=BUDGET,
+                        metavar='N', help=f'shaking-force budget, N (default {BUDGET:g})')
+    parser.add_argument('--profile', default='com_shaped', choices=PROFILES,
+                        help='how the planner plans the cycles (default com_shaped)')
+    args = parser.parse_args(remove_ros_args(argv)[1:])
     rclpy.init(args=support.with_default_namespace(argv))
     controller = CellController()
     try:
+        if args.cycles is not None:
+            pick, place = standard_cycle(load_robot())
+            report = controller.play_cycles(
+                pick if args.pick is None else args.pick,
+                place if args.place is None else args.place, args.lift,
+                args.object_mass, args.cycles, args.profile, args.max_shaking_force,
+                progress=lambda index, count, _: print(f'cycle {index}/{count} done',
+                                                       flush=True))
+            print('\n'.join(report.lines()))
+            return 0
         results = controller.play(paper_scenario(), progress=lambda *figures: print(
             progress_line(*figures), flush=True))
         print('\n'.join(results_table(results)))

@@ -1,39 +1,56 @@
 """
-planner_node: plan each goal on /delta/goal into a rest-to-rest JointTrajectory for the sim.
+planner_node: plan goals and pick-and-place cycles into JointTrajectory messages for the sim.
 
-Plans from the latest joint state with the latched payload; one status per goal on
-planner/status (``planned`` with the predictions, or ``refused: <reason>``).  The topic
-contract, the refusals and the one-move-at-a-time policy are in the README.
+Plans each goal on /delta/goal from the latest joint state with the latched payload; one
+status per goal on planner/status (``planned`` with the predictions, or ``refused:
+<reason>``).  Each cycle request on /delta/cycle is planned when it comes, from where the
+cycles queued before it end, and gets a ``queued`` status; its moves go out at once,
+stamped to start when the moves before them end, each after its ``planned`` status.  The
+topic contract, the refusals and the one-move-at-a-time policy of goals are in the README.
 """
 
+import functools
 import time
 
-from builtin_interfaces.msg import Duration
 from delta_balance import protocol
 from delta_balance.analysis.shaking import frame_keys
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
 from delta_balance.model.kinematics import forward_kinematics
 from delta_balance.nodes import parameters, support
+from delta_balance.nodes.cycle_request import read_cycle_message
+from delta_balance.planning.cycle import DWELL, plan_pick_place
 from delta_balance.planning.planner import plan_move, PROFILES
 from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 # s past a move's end before a sim that never answered it is given up on: long enough
 # for a sim that runs late on a loaded machine, short enough after a sim restart.
 IN_FLIGHT_GRACE = 5.0
+# s from planning a cycle request to its first move's stamp, at the earliest: time for the
+# trajectory to reach the sim, so that the stamp holds.
+CYCLE_LEAD = 0.1
+REQUEST_CACHE_SIZE = 32  # pick and places planned before, whose plans are kept
+SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is there
 PARAMETERS = (
     parameters.ROBOT_CONFIG,
     parameters.Spec('profile', 'com_bangbang', 'how goals are planned', choices=PROFILES),
     parameters.Spec('baseline_profile', 'platform_quintic', 'the profile whose predicted peaks '
                     'go on each status, for comparison', choices=PROFILES),
-    parameters.Spec('move_duration', 0.1264, 'duration of every move, s', limits=(1e-3, 60.0)),
+    parameters.Spec('move_duration', 0.1264, 'duration of the move to each goal, s, when '
+                    'max_shaking_force is 0', limits=(1e-3, 60.0)),
+    parameters.Spec('max_shaking_force', 0.0, 'shaking-force budget, N: goals and cycles are '
+                    'planned to the shortest duration whose peak shaking force stays within '
+                    'it (0: none; goals then take move_duration, cycle requests are refused)',
+                    limits=(0.0, 1e6)),
+    parameters.Spec('dwell', DWELL, 'time the gripper takes to close at a pick and to open at '
+                    'a place, s', limits=(0.0, 10.0)),
     parameters.Spec('sample_rate', 1000.0, 'trajectory points per second, Hz',
                     limits=(1.0, 1e5)),
     parameters.Spec('frame_id', protocol.BASE_FRAME, 'the frame goals must be given in (an '
@@ -70,6 +87,13 @@ class PlannerNode(Node):
                                  support.LATCHED)
         self.create_subscription(PointStamped, protocol.GOAL, self._on_goal,
                                  support.RELIABLE)
+        self.create_subscription(MultiDOFJointState, protocol.CYCLE, self._on_cycle,
+                                 support.RELIABLE)
+        self._object_schedule = self.create_publisher(JointTrajectory, protocol.OBJECT_SCHEDULE,
+                                                      support.RELIABLE)
+        self._cycle_count = 0
+        self._cycle_end = None  # (stamp ns, platform position) where the queued cycles end
+        self._last_cycle_end = None  # platform position where the last cycles ended
         self._joint_states = self.create_subscription(
             JointState, protocol.JOINT_STATES, lambda _: None, support.SENSOR_DATA,
             callback_group=support.ReadOnDemand())  # read when a goal comes
@@ -77,8 +101,11 @@ class PlannerNode(Node):
         self._sim_statuses = self.create_subscription(
             DiagnosticArray, protocol.SIM_STATUS, lambda _: None, support.RELIABLE,
             callback_group=support.ReadOnDemand())
-        self.get_logger().info(f'{self.robot.name}: planning {self._parameter("profile")} '
-                               f'moves of {self._parameter("move_duration")} s')
+        budget = self._parameter('max_shaking_force')
+        self.get_logger().info(
+            f'{self.robot.name}: planning {self._parameter("profile")} moves '
+            + (f'to a {budget:g} N budget' if budget > 0.0
+               else f'of {self._parameter("move_duration")} s'))
 
     def _parameter(self, name):
         return self.get_parameter(name).value
@@ -103,13 +130,18 @@ class PlannerNode(Node):
             elif status.message in (Event.DONE, Event.REJECTED) \
                     and self._in_flight in ('', trajectory_id):
                 self._in_flight = None
+            if status.message == Event.REJECTED and self._cycle_end is not None:
+                reason = next((pair.value for pair in status.values if pair.key == Key.REASON),
+                              '')
+                self._abort_cycles(f'the sim rejected trajectory {trajectory_id}: {reason}')
 
     def _on_goal(self, message):
         self._goal_count += 1
-        profile, duration = self._parameter('profile'), self._parameter('move_duration')
+        profile, budget = self._parameter('profile'), self._parameter('max_shaking_force')
+        duration = None if budget > 0.0 else self._parameter('move_duration')
         goal = [message.point.x, message.point.y, message.point.z]
         values = {'goal_id': self._goal_count, Key.PROFILE: profile, Key.DURATION: duration,
-                  Key.PAYLOAD: self._payload, 'goal': goal}
+                  'max_shaking_force': budget or None, Key.PAYLOAD: self._payload, 'goal': goal}
         try:
             frame = self._parameter('frame_id')
             if message.header.frame_id not in ('', frame):
@@ -117,25 +149,124 @@ class PlannerNode(Node):
             values['start'] = self._start()
             self._check_ready()
             plan = plan_move(self.robot, values['start'], goal, duration, self._payload,
-                             profile, self._parameter('sample_rate'))
+                             profile, self._parameter('sample_rate'),
+                             max_shaking_force=budget or None)
         except DeltaBalanceError as error:
             values['shortest_duration'] = getattr(error, 'shortest_duration', None)
-            text = f'goal {self._goal_count} refused: {error}'
-            if isinstance(error, NotReady):  # a flood of these must not flood the log
-                values[Key.TRANSIENT] = True
-                self.get_logger().warning(text, throttle_duration_sec=1.0)
-            else:
-                self.get_logger().warning(text)
-            self._publish_status(DiagnosticStatus.ERROR, f'{Event.REFUSED}: {error}', values)
+            self._refuse(f'goal {self._goal_count}', error, values)
             return
         trajectory = trajectory_message(plan)
         values.update(points=len(trajectory.points), **predictions(self.robot, plan),
-                      **self._baseline(values['start'], goal, duration))
+                      **self._baseline(values['start'], goal, plan.duration))
+        values[Key.DURATION] = plan.duration
         # The status goes first: whoever sees the robot react has already seen the plan.
         self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
         self._trajectories.publish(trajectory)
         self._in_flight = ''
-        self._in_flight_deadline = time.monotonic() + duration + IN_FLIGHT_GRACE
+        self._in_flight_deadline = time.monotonic() + plan.duration + IN_FLIGHT_GRACE
+
+    def _refuse(self, what, error, values):
+        """Log and publish the refusal of a request; a NotReady one is marked transient."""
+        text = f'{what} refused: {error}'
+        if isinstance(error, NotReady):  # a flood of these must not flood the log
+            values[Key.TRANSIENT] = True
+            self.get_logger().warning(text, throttle_duration_sec=1.0)
+        else:
+            self.get_logger().warning(text)
+        self._publish_status(DiagnosticStatus.ERROR, f'{Event.REFUSED}: {error}', values)
+
+    def _on_cycle(self, message):
+        """Plan a pick and place from where the queued cycles end, and queue its moves."""
+        self._cycle_count += 1
+        profile, budget = self._parameter('profile'), self._parameter('max_shaking_force')
+        values = {Key.CYCLE_ID: self._cycle_count, Key.PROFILE: profile,
+                  'max_shaking_force': budget, Key.PAYLOAD: self._payload}
+        try:
+            pick, place, lift, object_mass = read_cycle_message(message,
+                                                                self._parameter('frame_id'))
+            values.update(pick=list(pick), place=list(place), lift=lift,
+                          **{Key.OBJECT_MASS: object_mass})
+            if budget <= 0.0:
+                raise DeltaBalanceError('cycles are planned to a shaking-force budget: set the '
+                                        'parameter max_shaking_force (N) > 0')
+            self._follow_cycles()
+            end_ns, start = self._cycle_end or (0, self._cycle_start())
+            request = self._plan_request(tuple(np.round(start, 12)), pick, place, lift,
+                                         object_mass, budget, profile, self._payload,
+                                         self._parameter('dwell'),
+                                         self._parameter('sample_rate'))
+        except DeltaBalanceError as error:
+            self._refuse(f'cycle request {self._cycle_count}', error, values)
+            return
+        # Without a gap if the planning kept up; the moves queued before run on regardless.
+        start_ns = max(end_ns, self.get_clock().now().nanoseconds
+                       + round(CYCLE_LEAD * support.NANOSECONDS))
+        self._cycle_end = (start_ns + round(request.duration * support.NANOSECONDS),
+                           request.to_place.plan.platform_positions[-1])
+        self._last_cycle_end = self._cycle_end[1]
+        values.update(**{Key.START_TIME: start_ns / support.NANOSECONDS,
+                         Key.DURATION: request.duration, Key.MOVES: len(request.moves),
+                         Key.ATTACH_TIME: start_ns / support.NANOSECONDS + request.attach_time,
+                         Key.RELEASE_TIME: start_ns / support.NANOSECONDS + request.release_time,
+                         Key.PREDICTED_PEAK_FORCE: request.peak_shaking_force})
+        residuals = [move.settling.residual for _, _, move in request.moves
+                     if move.settling.residual is not None]
+        if residuals:
+            values[Key.PREDICTED + Key.FRAME_WORST_RESIDUAL_AMPLITUDE] = max(residuals)
+        self._publish_status(DiagnosticStatus.OK, Event.QUEUED, values)
+        self._publish_moves(request, start_ns, values)
+
+    @functools.lru_cache(maxsize=REQUEST_CACHE_SIZE)
+    def _plan_request(self, start, *request):
+        """Plan a pick and place; a cell repeats its requests, so the same one is reused."""
+        return plan_pick_place(self.robot, start, *request)
+
+    def _cycle_start(self):
+        """
+        Where an idle robot starts a cycle: its current state, when no goal's move runs.
+
+        Within SAME_POINT of where the last cycle ended, that point: a repeated request is
+        then the same request, and its plan is reused.
+        """
+        start = self._start()
+        self._check_ready()
+        if self._last_cycle_end is not None \
+                and np.allclose(start, self._last_cycle_end, rtol=0.0, atol=SAME_POINT):
+            return self._last_cycle_end
+        return start
+
+    def _publish_moves(self, request, start_ns, request_values):
+        """Publish the request's moves, stamped, each after its status; and its object."""
+        for name, start, move in request.moves:
+            plan = move.plan
+            stamp_ns = start_ns + round(start * support.NANOSECONDS)
+            values = {Key.CYCLE_ID: request_values[Key.CYCLE_ID], Key.MOVE: name,
+                      Key.PROFILE: plan.profile, Key.PAYLOAD: move.payload,
+                      Key.DURATION: plan.duration, Key.START_TIME: stamp_ns / support.NANOSECONDS,
+                      'start': plan.platform_positions[0].tolist(),
+                      'goal': plan.platform_positions[-1].tolist(),
+                      **predictions(self.robot, plan)}
+            self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
+            trajectory = trajectory_message(plan)
+            trajectory.header.stamp = support.time_message(stamp_ns)
+            self._trajectories.publish(trajectory)
+        # the gripper closes after the move to the pick and opens after the move to the place
+        self._object_schedule.publish(object_schedule_message(start_ns, (
+            (request.attach_time, request.object_mass), (request.release_time, 0.0))))
+
+    def _follow_cycles(self):
+        """Forget cycles that have ended, or whose chain broke (the sim rejected a move)."""
+        for message, _ in support.take_all(self._sim_statuses):
+            self._follow_sim(message)
+        if self._cycle_end is not None \
+                and self.get_clock().now().nanoseconds >= self._cycle_end[0]:
+            self._cycle_end = None
+
+    def _abort_cycles(self, reason):
+        """Plan the next cycle request from the current state: the planned one is not reached."""
+        self._cycle_end = None
+        self.get_logger().error(f'cycles aborted: {reason}')
+        self._publish_status(DiagnosticStatus.ERROR, Event.ABORTED, {Key.REASON: reason})
 
     def _start(self):
         """Platform position of the latest joint state, if it is current (NotReady if not)."""
@@ -159,13 +290,15 @@ class PlannerNode(Node):
 
     def _check_ready(self):
         """Refuse a goal whose trajectory would be lost, or would meet a move in flight."""
-        for message, _ in support.take_all(self._sim_statuses):
-            self._follow_sim(message)
+        self._follow_cycles()
         if self._trajectories.get_subscription_count() == 0:
             raise NotReady(f'no subscriber of {self._trajectories.topic_name} (is the sim '
                            f'running?): the trajectory would be lost')
         if self._in_flight is not None and time.monotonic() < self._in_flight_deadline:
             raise NotReady('busy: the move sent before is not done (one move at a time)')
+        if self._cycle_end is not None:
+            raise NotReady('busy: cycles are queued until '
+                           f'{self._cycle_end[0] / support.NANOSECONDS:.3f} s')
         self._in_flight = None
 
     def _baseline(self, start, goal, duration):
@@ -209,11 +342,19 @@ def trajectory_message(plan):
     return JointTrajectory(joint_names=list(plan.joint_names), points=[
         JointTrajectoryPoint(positions=positions, velocities=velocities,
                              accelerations=accelerations,
-                             time_from_start=Duration(sec=int(ns // support.NANOSECONDS),
-                                                      nanosec=int(ns % support.NANOSECONDS)))
+                             time_from_start=support.duration_message(int(ns)))
         for positions, velocities, accelerations, ns in zip(
             plan.joint_positions[1:].tolist(), plan.joint_velocities[1:].tolist(),
             plan.joint_accelerations[1:].tolist(), nanoseconds)])
+
+
+def object_schedule_message(start_ns, changes):
+    """Build the object schedule: kg held from each (s after ``start_ns``, kg) on."""
+    schedule = JointTrajectory(joint_names=[protocol.OBJECT_JOINT], points=[
+        JointTrajectoryPoint(positions=[float(mass)], time_from_start=support.duration_message(
+            round(time * support.NANOSECONDS))) for time, mass in changes])
+    schedule.header.stamp = support.time_message(start_ns)
+    return schedule
 
 
 def main(argv=None):

@@ -3,10 +3,12 @@ sim_node: the simulated Delta robot, stepped at ``rate`` Hz in its own physics t
 
 Publishes joint_states and base_wrench every step (reliable, KEEP_LAST), the URDF it builds
 on robot_description (latched), and executes each trajectory on joint_trajectory that it
-accepts, with statuses on sim/status.  Trajectory semantics, timing and refusals are in
-the README.
+accepts, with statuses on sim/status; a trajectory stamped at or after the end of the one
+running is queued.  It carries the latched payload plus the object of the object schedule.
+Trajectory semantics, timing and refusals are in the README.
 """
 
+import bisect
 from dataclasses import dataclass
 import threading
 import time
@@ -52,11 +54,18 @@ class Execution:
     trajectory_id: int
     trajectory: SampledTrajectory
     start_ns: int  # simulated time, ns; None until the first step that sees it
-    payload: float
+    payload: float  # kg carried when it was accepted, then when it started
     started: bool = False
     max_tracking_error: float = 0.0
     saturated: bool = False
     late_steps: int = 0
+
+    @property
+    def end_ns(self):
+        """Return when it ends, simulated ns (None until its start is known)."""
+        if self.start_ns is None:
+            return None
+        return self.start_ns + round(self.trajectory.duration * support.NANOSECONDS)
 
 
 PARAMETERS = (
@@ -111,11 +120,16 @@ class SimNode(Node):
                                  support.LATCHED)
         self.create_subscription(JointTrajectory, protocol.JOINT_TRAJECTORY,
                                  self._on_trajectory, support.RELIABLE)
+        self.create_subscription(JointTrajectory, protocol.OBJECT_SCHEDULE,
+                                 self._on_object_schedule, support.RELIABLE)
 
         self._lock = threading.Lock()
         self._execution = None
+        self._queue = []  # accepted Executions that start when the one before has ended
         self._trajectory_count = 0
-        self._payload = 0.0
+        self._payload = 0.0  # kg, latched on payload_mass
+        self._object_mass = 0.0  # kg, from the object schedule
+        self._object_changes = []  # (simulated ns, kg) of the schedule, in time order
         self._payload_changed = False
         self._hold = inverse_kinematics(self.robot, self.robot.home)
         self._positions = self._hold
@@ -155,16 +169,46 @@ class SimNode(Node):
             self._payload, self._payload_changed = message.data, True
         self.get_logger().info(f'payload {message.data:g} kg')
 
+    def _on_object_schedule(self, message):
+        """Take the object's mass changes (kg from a stamp on); refuse a bad schedule whole."""
+        start_ns = stamp_nanoseconds(message.header.stamp)
+        try:
+            if list(message.joint_names) != [protocol.OBJECT_JOINT]:
+                raise TrajectoryError(f'an object schedule has the one joint name '
+                                      f'{protocol.OBJECT_JOINT!r}, not '
+                                      f'{list(message.joint_names)}')
+            changes = []
+            for point in message.points:
+                mass = point.positions[0] if len(point.positions) == 1 else None
+                check_payload(self.robot, mass)
+                check_payload(self.robot, self._payload + mass)
+                changes.append((start_ns + stamp_nanoseconds(point.time_from_start), mass))
+        except (TrajectoryError, RobotDescriptionError) as error:
+            self.get_logger().error(f'{protocol.OBJECT_SCHEDULE} refused: {error}')
+            self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
+                                 reason=f'object schedule: {error}')
+            return
+        with self._lock:
+            for change in changes:
+                bisect.insort(self._object_changes, change)
+
     def _on_trajectory(self, message):
         with self._lock:
             self._trajectory_count += 1
             trajectory_id = self._trajectory_count
-            busy = self._execution is not None
-            positions = self._positions
-            payload = self._payload
-        if busy:
+            last = self._queue[-1] if self._queue else self._execution
+            positions = self._positions if last is None else last.trajectory.final_positions
+            last_end_ns = None if last is None else last.end_ns
+            payload = self._payload + self._object_mass
+        start_ns = stamp_nanoseconds(message.header.stamp)
+        # A step of slack: a trajectory starts at the first step at or after its stamp.
+        step_ns = round(support.NANOSECONDS / self.rate)
+        if last is not None and (last_end_ns is None or start_ns + step_ns <= last_end_ns):
+            reason = 'busy' if last_end_ns is None else (
+                f'busy: the trajectory before ends at {last_end_ns / support.NANOSECONDS:.4f} s'
+                f'; this one is stamped {start_ns / support.NANOSECONDS:.4f} s')
             self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
-                                 trajectory_id=trajectory_id, reason='busy')
+                                 trajectory_id=trajectory_id, reason=reason)
             return
         try:
             trajectory = make_trajectory(
@@ -175,14 +219,16 @@ class SimNode(Node):
             self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
                                  trajectory_id=trajectory_id, reason=str(error))
             return
-        stamp = message.header.stamp
-        start_ns = stamp.sec * support.NANOSECONDS + stamp.nanosec
         execution = Execution(trajectory_id, trajectory,
                               start_ns if start_ns > self.now_ns() else None, payload)
-        com_path = planned_com_path(self.robot, trajectory, PointMasses.of(self.robot, payload))
         with self._lock:
-            self._execution, self._com_path = execution, com_path
-        self._publish_status(DiagnosticStatus.OK, Event.ACCEPTED, **self._move_values(execution))
+            if self._execution is None:
+                self._execution = execution
+            else:
+                self._queue.append(execution)
+        self._publish_status(DiagnosticStatus.OK, Event.ACCEPTED, **self._move_values(execution),
+                             queued=last is not None,
+                             **{Key.START_TIME: start_ns / support.NANOSECONDS})
 
     def _run(self):
         """
@@ -214,17 +260,22 @@ class SimNode(Node):
 
     def _step(self, late):
         """One physics step: payload, command, state topics, and the move's bookkeeping."""
+        step_start_ns = self.now_ns()
         with self._lock:
             execution = self._execution
-            payload = self._payload if self._payload_changed else None
+            while self._object_changes and self._object_changes[0][0] <= step_start_ns:
+                _, self._object_mass = self._object_changes.pop(0)
+                self._payload_changed = True
+            payload = self._payload + self._object_mass if self._payload_changed else None
             self._payload_changed = False
         if payload is not None:
             self._sim.set_payload(payload)
-            self._publish_status(DiagnosticStatus.OK, Event.CARRYING, payload=payload)
-        step_start_ns = self.now_ns()
+            self._publish_status(DiagnosticStatus.OK, Event.CARRYING, payload=payload,
+                                 object_mass=self._object_mass)
         command = (self._hold, np.zeros(3))
-        if execution is not None and execution.start_ns is None:
-            execution.start_ns = step_start_ns
+        if execution is not None and not execution.started and (
+                execution.start_ns is None or step_start_ns >= execution.start_ns):
+            execution.start_ns = step_start_ns  # the first step at or after the stamp: t = 0
         if execution is not None and step_start_ns >= execution.start_ns:
             elapsed = (step_start_ns - execution.start_ns) / support.NANOSECONDS
             (desired, following), _ = execution.trajectory.sample(
@@ -245,6 +296,11 @@ class SimNode(Node):
         execution.late_steps += late
         if not execution.started:
             execution.started = True
+            execution.payload = self._sim.payload
+            com_path = planned_com_path(self.robot, execution.trajectory,
+                                        PointMasses.of(self.robot, execution.payload))
+            with self._lock:
+                self._com_path = com_path
             self._publish_status(DiagnosticStatus.OK, Event.EXECUTING,
                                  **self._move_values(execution))
         error = float(np.abs(desired - self._positions).max())
@@ -252,7 +308,7 @@ class SimNode(Node):
         if elapsed >= execution.trajectory.duration:
             self._hold = execution.trajectory.final_positions
             with self._lock:
-                self._execution = None
+                self._execution = self._queue.pop(0) if self._queue else None
             self._publish_status(
                 DiagnosticStatus.OK, Event.DONE, **self._move_values(execution),
                 max_tracking_error=execution.max_tracking_error,
@@ -292,7 +348,8 @@ class SimNode(Node):
         Stamped as the joint state it draws; its arrow is the wrench of that step.
         """
         with self._lock:
-            latest, payload, com_path = self._latest, self._payload, self._com_path
+            latest, com_path = self._latest, self._com_path
+            payload = self._payload + self._object_mass
         if latest is None:
             return
         state, stamp_ns = latest
@@ -304,6 +361,11 @@ class SimNode(Node):
     def _publish_status(self, level, message, **values):
         self._status.publish(support.status_array(support.time_message(self.now_ns()),
                                                   Source.SIM, level, message, values))
+
+
+def stamp_nanoseconds(stamp):
+    """Nanoseconds of a builtin_interfaces Time or Duration."""
+    return stamp.sec * support.NANOSECONDS + stamp.nanosec
 
 
 def trajectory_arrays(message):

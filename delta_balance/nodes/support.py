@@ -8,7 +8,7 @@ import argparse
 import signal
 import sys
 
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from delta_balance.protocol import FALSE, NAMESPACE, TRUE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
@@ -87,6 +87,11 @@ def status_array(stamp, name, level, message, values):
 def time_message(nanoseconds):
     """builtin_interfaces/Time of a time in ns."""
     return Time(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
+
+
+def duration_message(nanoseconds):
+    """builtin_interfaces/Duration of a non-negative duration in ns."""
+    return Duration(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
 
 
 def with_default_namespace(argv):

@@ -8,21 +8,24 @@ in segments (rest to rest at the corners, each at its shortest duration under th
 Ruckig segments, or the blended arch timed by toppra.  Cycle time = motion + dwell + settle.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 import math
 
-from delta_balance.model.description import check_payload
+from delta_balance.model.description import check_payload, RobotDescriptionError
 from delta_balance.model.frame_response import frame_figures
 from delta_balance.planning.arch import CornerPath, make_arch
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
-from delta_balance.planning.planner import plan_move, PROFILES
-from delta_balance.planning.sampling import as_positive, PlanningError
+from delta_balance.planning.planner import Plan, plan_move, PROFILES
+from delta_balance.planning.sampling import as_point, as_positive, PlanningError
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
 
 DWELL = 0.05  # s the gripper needs to close or open
 CLEARANCE = 0.005  # m the blended arch may stray from the gate path
 JERK = 2000.0  # m/s^3, the jerk limit of the jerk-limited Ruckig row
+# The standard cycle: pick and place ACROSS apart on either side of home, over LIFT, with an
+# object of OBJECT_MASS, to a shaking-force BUDGET.
+ACROSS, LIFT, OBJECT_MASS, BUDGET = 0.305, 0.025, 2.0, 1000.0  # m, m, kg, N
 
 
 def _segments(profile):
@@ -66,6 +69,12 @@ ROW_NOTES = {
     'com_shaped': 'CoM straight, frame-shaped law, in segments',
     'blended': 'one smooth platform path, toppra least time',
 }
+
+
+def standard_cycle(robot):
+    """Return the pick and the place of the standard cycle of ``robot`` (m)."""
+    across = np.array([ACROSS / 2.0, 0.0, 0.0])
+    return robot.home - across, robot.home + across
 
 
 def rows():
@@ -122,18 +131,29 @@ class ArchMove:
     def peak_shaking_force(self):
         return max(plan.peak_shaking_force for plan in self.plans)
 
-    def force_history(self):
-        return force_history(self.plans)
+    @property
+    def plan(self):
+        """Return the arch as one Plan (see :func:`join_plans`)."""
+        return join_plans(self.plans)
 
 
-def force_history(plans):
-    """Join the plans' times (N,), from the first one's start, and forces on the frame (N, 3)."""
+def join_plans(plans):
+    """
+    Join rest-to-rest plans run back to back into one Plan, times from the first one's start.
+
+    Where two plans meet (at rest, at the same point), the later one's first sample stands
+    for the instant.
+    """
+    if len(plans) == 1:
+        return plans[0]
     starts = np.cumsum([0.0] + [plan.duration for plan in plans[:-1]])
-    # where two plans meet, the later one's first sample stands for the instant
     keep = [slice(0, -1)] * (len(plans) - 1) + [slice(None)]
-    t = np.concatenate([plan.t[part] + start for plan, start, part in zip(plans, starts, keep)])
-    force = np.concatenate([plan.shaking_force[part] for plan, part in zip(plans, keep)])
-    return t, force
+    joined = {field.name: np.concatenate([getattr(plan, field.name)[part]
+                                          for plan, part in zip(plans, keep)])
+              for field in fields(Plan) if isinstance(getattr(plans[0], field.name), np.ndarray)}
+    joined['t'] = np.concatenate([plan.t[part] + start
+                                  for plan, start, part in zip(plans, starts, keep)])
+    return replace(plans[0], duration=float(sum(plan.duration for plan in plans)), **joined)
 
 
 @dataclass(frozen=True)
@@ -229,7 +249,8 @@ def plan_arch(robot, arch, payload, max_shaking_force, row='com_bangbang', rate=
     check_payload(robot, payload)
     plans = ROWS[row](robot, arch, payload, max_shaking_force, rate, clearance)
     settle = frame_settling(robot) if settle is None else settle
-    return ArchMove(plans, float(payload), settle(*force_history(plans)))
+    joined = join_plans(plans)
+    return ArchMove(plans, float(payload), settle(joined.t, joined.shaking_force))
 
 
 def plan_cycle(robot, pick, place, lift, object_mass, max_shaking_force, row='com_bangbang',
@@ -255,3 +276,79 @@ def plan_cycle(robot, pick, place, lift, object_mass, max_shaking_force, row='co
     if start is not None and not np.allclose(start, arch.pick, rtol=0.0, atol=1e-9):
         approach = plan_arch(robot, make_arch(robot, start, arch.pick, lift), 0.0, **options)
     return Cycle(row, float(dwell), force, carry, back, approach)
+
+
+@dataclass(frozen=True)
+class PickPlace:
+    """
+    One pick and place, as a cell asks for it: to the pick empty, then to the place carrying.
+
+    Times count from the request's start: ``to_pick`` (None when the robot starts at the
+    pick) runs first and the frame settles; the gripper closes (``attach_time``) and dwells;
+    ``to_place`` carries the object and the frame settles; the gripper opens
+    (``release_time``) and dwells.  The next request starts at ``duration``, from the place.
+    """
+
+    to_pick: ArchMove
+    to_place: ArchMove
+    dwell: float
+    object_mass: float
+
+    @property
+    def attach_time(self):
+        if self.to_pick is None:
+            return 0.0
+        return self.to_pick.motion_time + self.to_pick.settling.time
+
+    @property
+    def to_place_start(self):
+        return self.attach_time + self.dwell
+
+    @property
+    def release_time(self):
+        return self.to_place_start + self.to_place.motion_time + self.to_place.settling.time
+
+    @property
+    def duration(self):
+        return self.release_time + self.dwell
+
+    @property
+    def moves(self):
+        """Return (name, start, ArchMove) of the moves in order."""
+        moves = (('to pick', 0.0, self.to_pick), ('to place', self.to_place_start,
+                                                  self.to_place))
+        return tuple(move for move in moves if move[2] is not None)
+
+    @property
+    def peak_shaking_force(self):
+        return max(move.peak_shaking_force for _, _, move in self.moves)
+
+
+def plan_pick_place(robot, start, pick, place, lift, object_mass, max_shaking_force,
+                    row='com_bangbang', payload=0.0, dwell=DWELL, rate=1000.0,
+                    clearance=CLEARANCE, settle=None):
+    """
+    Plan one pick and place from the platform position ``start`` (m) by ``row``.
+
+    Both arches go over ``lift`` (m) under ``max_shaking_force`` (N); the robot carries
+    ``payload`` kg throughout (its tool) and the object's ``object_mass`` kg on top of it
+    from the pick to the place.  Refuses (PlanningError, RobotDescriptionError) what
+    :func:`make_arch` and :func:`check_payload` refuse, for both arches and both masses.
+    """
+    arch = make_arch(robot, pick, place, lift)
+    for name, mass in (('object_mass', object_mass), ('payload', payload),
+                       ('payload + object_mass', payload + object_mass)):
+        try:
+            check_payload(robot, mass)
+        except RobotDescriptionError as error:
+            raise PlanningError(f'{name}: {error}') from None
+    dwell = 0.0 if dwell == 0 else as_positive('dwell', dwell)
+    options = {'max_shaking_force': as_positive('max_shaking_force', max_shaking_force),
+               'row': row, 'rate': rate, 'clearance': as_positive('clearance', clearance),
+               'settle': settle}
+    start = as_point('start', start)
+    to_pick = None
+    if not np.allclose(start, arch.pick, rtol=0.0, atol=1e-9):
+        to_pick = plan_arch(robot, make_arch(robot, start, arch.pick, lift), payload, **options)
+    to_place = plan_arch(robot, arch, payload + object_mass, **options)
+    return PickPlace(to_pick, to_place, float(dwell), float(object_mass))

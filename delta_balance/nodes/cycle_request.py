@@ -1,0 +1,86 @@
+"""
+The cycle request of the ``cycle`` topic: build one, and read one back (or say what is wrong).
+
+A sensor_msgs/MultiDOFJointState in the base frame, whose ``joint_names`` are
+:data:`protocol.CYCLE_ENTRIES`: the pick and the place (tool positions, m), the lift above
+them (translation (0, 0, lift)), every rotation the identity, and the object's weight as the
+pick's wrench (force.z = -object_mass g; an empty ``wrench`` means no object).  The README's
+"Cycles over the topics" has the contract.
+"""
+
+import math
+
+from delta_balance import protocol
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.model.description import GRAVITY
+from geometry_msgs.msg import Transform, Wrench
+from sensor_msgs.msg import MultiDOFJointState
+
+STANDARD_GRAVITY = -float(GRAVITY[2])  # m/s^2: the object's weight over its mass
+ROTATION_TOLERANCE = 1e-6  # of a unit quaternion's components from the identity's
+
+
+def cycle_message(pick, place, lift, object_mass=0.0, frame_id=protocol.BASE_FRAME):
+    """Build the request for one pick of ``object_mass`` kg at ``pick`` set down at ``place``."""
+    message = MultiDOFJointState(joint_names=list(protocol.CYCLE_ENTRIES))
+    message.header.frame_id = frame_id
+    for point in (pick, place, (0.0, 0.0, lift)):
+        transform = Transform()
+        transform.translation.x, transform.translation.y, transform.translation.z = (
+            float(value) for value in point)
+        message.transforms.append(transform)
+    message.wrench = [Wrench() for _ in protocol.CYCLE_ENTRIES]
+    message.wrench[0].force.z = -float(object_mass) * STANDARD_GRAVITY
+    return message
+
+
+def read_cycle_message(message, frame_id):
+    """
+    Return (pick, place, lift, object_mass) of a request in ``frame_id`` (m, m, m, kg).
+
+    Refuses (DeltaBalanceError) another frame, other entries, a value that is not finite, a
+    rotation or a wrench the contract has no use for, and a lift that is not vertical; the
+    planner refuses what is out of reach and masses out of range.
+    """
+    if message.header.frame_id not in ('', frame_id):
+        raise DeltaBalanceError(f'cycle frame {message.header.frame_id!r} is not {frame_id!r}')
+    names = tuple(message.joint_names)
+    if names != protocol.CYCLE_ENTRIES or len(message.transforms) != len(names):
+        raise DeltaBalanceError(
+            f'a cycle request has joint_names {list(protocol.CYCLE_ENTRIES)} and a transform '
+            f'each; got joint_names {list(names)} and {len(message.transforms)} transforms')
+    if len(message.wrench) not in (0, len(names)):
+        raise DeltaBalanceError(f'a cycle request has no wrench or one per joint name; got '
+                                f'{len(message.wrench)}')
+    points = {}
+    for name, transform in zip(names, message.transforms):
+        translation, rotation = transform.translation, transform.rotation
+        point = (translation.x, translation.y, translation.z)
+        quaternion = (rotation.x, rotation.y, rotation.z, rotation.w)
+        if not all(math.isfinite(value) for value in point + quaternion):
+            raise DeltaBalanceError(f'the {name} transform has a value that is not finite: '
+                                    f'translation {list(point)}, rotation {list(quaternion)}')
+        if max(abs(value) for value in quaternion[:3]) > ROTATION_TOLERANCE \
+                or abs(abs(quaternion[3]) - 1.0) > ROTATION_TOLERANCE:
+            raise DeltaBalanceError(
+                f'the {name} rotation (x, y, z, w) = {list(quaternion)} is not the identity: a '
+                'Delta robot has 3 degrees of freedom and keeps its tool parallel to the base, '
+                'it cannot turn it')
+        points[name] = point
+    if points['lift'][:2] != (0.0, 0.0):
+        raise DeltaBalanceError(f'the lift {list(points["lift"])} m is not vertical: give it '
+                                'as the translation (0, 0, lift)')
+    object_mass = 0.0
+    if message.wrench:
+        components = [(wrench.force.x, wrench.force.y, wrench.force.z, wrench.torque.x,
+                       wrench.torque.y, wrench.torque.z) for wrench in message.wrench]
+        if not all(math.isfinite(value) for row in components for value in row):
+            raise DeltaBalanceError(f'a wrench has a value that is not finite: {components}')
+        others = [value for row in components for value in row]
+        del others[2]  # the pick's force.z: the object's weight
+        if any(others):
+            raise DeltaBalanceError(
+                "only the pick's wrench force.z (= -object_mass g, N) is read; the other "
+                f'components must be 0: {components}')
+        object_mass = -components[0][2] / STANDARD_GRAVITY
+    return points['pick'], points['place'], points['lift'][2], object_mass

@@ -1,0 +1,102 @@
+"""
+Pick-and-place cycles over the topics: the real executables as processes, a cell controller.
+
+One cycle request message asks for a pick and place; each bad request is refused with its
+reason and the next valid one still runs; 100 cycles run without a gap, every move measured,
+the object carried exactly between the pick and the place.
+"""
+
+import os
+
+from delta_balance import protocol
+from delta_balance.commands.demo import NodeProcesses, NODES
+from delta_balance.nodes.cell_controller import CellController, CycleLog
+from delta_balance.nodes.cycle_request import cycle_message
+from delta_balance.nodes.support import RELIABLE, with_default_namespace
+from delta_balance.planning.cycle import BUDGET, LIFT, OBJECT_MASS, standard_cycle
+from delta_balance.protocol import Event, Key
+import numpy as np
+import pytest
+import rclpy
+from ros_helpers import bad_cycle_requests
+from sensor_msgs.msg import MultiDOFJointState
+
+CYCLES = 100
+PROFILE = 'com_shaped'
+ANSWER_TIMEOUT = 60.0  # s, on a loaded machine
+
+
+@pytest.fixture(scope='module')
+def cell(tmp_path_factory, robot):
+    """Start the three nodes as processes, and a controller that plans cycles to BUDGET."""
+    folder = tmp_path_factory.mktemp('cycles')
+    nodes = NodeProcesses(dict(os.environ), folder)
+    context = rclpy.Context()
+    try:
+        for name in NODES:
+            nodes.start(name, [f'bag_path:={folder / "bag"}'] if name == 'monitor_node'
+                        else [])
+        rclpy.init(context=context, args=with_default_namespace([]))
+        controller = CellController(context=context, watch=nodes.check_running)
+        controller.wait_until_ready()
+        controller.set_planner_parameters(profile=PROFILE, max_shaking_force=BUDGET)
+        yield controller
+        controller.destroy_node()
+    finally:
+        context.try_shutdown()
+        nodes.stop_all()
+
+
+def test_every_bad_cycle_request_is_refused_and_a_valid_one_runs_after(cell, robot):
+    requests = cell.create_publisher(MultiDOFJointState, protocol.CYCLE, RELIABLE)
+    cell.spin_until(lambda: requests.get_subscription_count() > 0, 'the planner', 30)
+    log = CycleLog(cell.statuses)
+    cases = bad_cycle_requests(robot)
+    for index, (what, message, word) in enumerate(cases):
+        requests.publish(message)
+        answer = cell.spin_until(lambda: log.read() and len(log.answers) > index
+                                 and log.answers[index], f'the answer to {what}',
+                                 ANSWER_TIMEOUT)
+        assert answer['message'].startswith(Event.REFUSED) and word in answer['message'], \
+            (what, answer['message'])
+        assert Key.TRANSIENT not in answer, (what, answer)
+    pick, place = standard_cycle(robot)
+    requests.publish(cycle_message(pick, place, LIFT, OBJECT_MASS))
+    queued = cell.spin_until(lambda: log.read() and len(log.answers) > len(cases)
+                             and log.answers[len(cases)], 'the valid request', ANSWER_TIMEOUT)
+    assert queued['message'] == Event.QUEUED, queued
+    cell.spin_until(lambda: log.read() and len(log.done) == int(queued[Key.MOVES]),
+                    'the valid request to run', ANSWER_TIMEOUT)
+    assert log.object_changes[-2:] == [pytest.approx((float(queued[Key.ATTACH_TIME]),
+                                                      OBJECT_MASS), abs=2e-3),
+                                       pytest.approx((float(queued[Key.RELEASE_TIME]), 0.0),
+                                                     abs=2e-3)]
+
+
+def test_a_hundred_cycles_run_without_gaps_every_move_measured(cell, robot):
+    pick, place = standard_cycle(robot)
+    report = cell.play_cycles(pick, place, LIFT, OBJECT_MASS, CYCLES, PROFILE, BUDGET,
+                              timeout=ANSWER_TIMEOUT)
+    assert len(report.requests) == CYCLES
+    assert all(request['message'] == Event.QUEUED for request in report.requests)
+    # every move measured, none cut short; each peak within the budget (+0.5 %)
+    assert len(report.moves) == sum(int(request[Key.MOVES]) for request in report.requests)
+    assert all(move[Key.INTERRUPTED] == 'false' and int(move[Key.SAMPLES]) > 100
+               for move in report.moves)
+    assert report.figure(Key.PEAK_FORCE) <= 1.005 * BUDGET
+    # the steady cycle as planned, within 3 %
+    assert report.measured_cycle_time == pytest.approx(report.planned_cycle_time, rel=0.03)
+    planned_periods, measured_periods = report.periods
+    assert report.worst_cycle_time_error <= 0.03, [
+        (index, planned, measured) for index, (planned, measured)
+        in enumerate(zip(planned_periods, measured_periods)) if measured > 1.03 * planned]
+    # the object: taken at each planned attach, let go at each planned release, carried by
+    # every move to a place and by no move to a pick
+    planned = [change for request in report.requests
+               for change in ((float(request[Key.ATTACH_TIME]), OBJECT_MASS),
+                              (float(request[Key.RELEASE_TIME]), 0.0))]
+    changes = [change for change in report.object_changes if change[0] >= planned[0][0] - 0.5]
+    assert len(changes) == len(planned)
+    assert np.all(np.abs(np.array(changes) - np.array(planned)).max(axis=0) <= [1.5e-3, 1e-12])
+    carried = [float(move[Key.PAYLOAD]) for move in report.moves]
+    assert carried[-2 * (CYCLES - 1):] == [0.0, OBJECT_MASS] * (CYCLES - 1)
