@@ -8,18 +8,16 @@ the object carried exactly between the pick and the place.
 
 import os
 
-from delta_balance import protocol
 from delta_balance.commands.demo import NodeProcesses, NODES
 from delta_balance.nodes.cell_controller import CellController, CycleLog
 from delta_balance.nodes.cycle_request import cycle_message
-from delta_balance.nodes.support import RELIABLE, with_default_namespace
+from delta_balance.nodes.support import with_default_namespace
 from delta_balance.planning.cycle import BUDGET, LIFT, OBJECT_MASS, standard_cycle
 from delta_balance.protocol import Event, Key
 import numpy as np
 import pytest
 import rclpy
 from ros_helpers import bad_cycle_requests
-from sensor_msgs.msg import MultiDOFJointState
 
 CYCLES = 100
 PROFILE = 'com_shaped'
@@ -48,25 +46,23 @@ def cell(tmp_path_factory, robot):
 
 
 def test_every_bad_cycle_request_is_refused_and_a_valid_one_runs_after(cell, robot):
-    requests = cell.create_publisher(MultiDOFJointState, protocol.CYCLE, RELIABLE)
-    cell.spin_until(lambda: requests.get_subscription_count() > 0, 'the planner', 30)
+    pick, place = standard_cycle(robot)
     log = CycleLog(cell.statuses)
+    # the chain answers (a transient refusal until the planner has a joint state)
+    assert cell.request_cycle(cycle_message(pick, place, LIFT, OBJECT_MASS), log,
+                              ANSWER_TIMEOUT)['message'] == Event.QUEUED
     cases = bad_cycle_requests(robot)
-    for index, (what, message, word) in enumerate(cases):
-        requests.publish(message)
-        answer = cell.spin_until(lambda: log.read() and len(log.answers) > index
-                                 and log.answers[index], f'the answer to {what}',
-                                 ANSWER_TIMEOUT)
+    for what, message, word in cases:
+        answer = cell.request_cycle(message, log, ANSWER_TIMEOUT)
         assert answer['message'].startswith(Event.REFUSED) and word in answer['message'], \
             (what, answer['message'])
-        assert Key.TRANSIENT not in answer, (what, answer)
-    pick, place = standard_cycle(robot)
-    requests.publish(cycle_message(pick, place, LIFT, OBJECT_MASS))
-    queued = cell.spin_until(lambda: log.read() and len(log.answers) > len(cases)
-                             and log.answers[len(cases)], 'the valid request', ANSWER_TIMEOUT)
+    queued = cell.request_cycle(cycle_message(pick, place, LIFT, OBJECT_MASS), log,
+                                ANSWER_TIMEOUT)
     assert queued['message'] == Event.QUEUED, queued
-    cell.spin_until(lambda: log.read() and len(log.done) == int(queued[Key.MOVES]),
-                    'the valid request to run', ANSWER_TIMEOUT)
+    moves = sum(int(answer[Key.MOVES]) for answer in log.answers
+                if answer['message'] == Event.QUEUED)
+    cell.spin_until(lambda: log.read() and len(log.done) == moves,
+                    'the valid requests to run', ANSWER_TIMEOUT)
     assert log.object_changes[-2:] == [pytest.approx((float(queued[Key.ATTACH_TIME]),
                                                       OBJECT_MASS), abs=2e-3),
                                        pytest.approx((float(queued[Key.RELEASE_TIME]), 0.0),

@@ -146,6 +146,36 @@ def test_a_move_takes_the_plan_its_trajectory_was_accepted_with():
     assert offline(events) == moves
 
 
+def test_queued_moves_take_their_plans_by_stamp_whatever_the_order_of_the_statuses():
+    """
+    A cycle's moves are planned, sent and accepted before the first one runs.
+
+    The sim accepts the second while the first runs (queued, no interruption), and its
+    ``accepted`` may come before the planner's status of that move: the stamps match them.
+    """
+    def planned(receive_time, payload, start_time):
+        return status(receive_time, PLANNER, 'planned', profile='com_shaped', payload=payload,
+                      predicted_peak_force=1000.0 + payload, predicted_peak_moment=1.0,
+                      start_time=start_time)
+
+    events = (samples(1.0, 1.2)
+              + [planned(101.2, 0.0, 1.3),
+                 status(101.2, SIM, 'accepted', trajectory_id=1, start_time=1.3),
+                 status(101.21, SIM, 'accepted', trajectory_id=2, start_time=1.6),
+                 planned(101.22, 2.0, 1.6),  # after the sim's answer to it
+                 status(101.22, PLANNER, 'queued', cycle_id=1, payload=0.0)]
+              + samples(1.201, 1.3)
+              + [status(101.3, SIM, 'executing', stamp=1.3, trajectory_id=1)]
+              + samples(1.301, 1.5) + [status(101.5, SIM, 'done', stamp=1.5, trajectory_id=1)]
+              + samples(1.501, 1.6)
+              + [status(101.6, SIM, 'executing', stamp=1.6, trajectory_id=2)]
+              + samples(1.601, 1.8) + [status(101.8, SIM, 'done', stamp=1.8, trajectory_id=2)])
+    moves = feed(MoveSegmenter(), events)
+    assert [(move.trajectory_id, move.payload, move.predicted_peak_force, move.interrupted)
+            for move in moves] == [('1', 0.0, 1000.0, False), ('2', 2.0, 1002.0, False)]
+    assert offline(events) == moves
+
+
 def test_the_tare_window_starts_after_the_previous_move():
     events = (samples(1.0, 1.2) + [status(101.2, SIM, 'executing', stamp=1.2, trajectory_id=1)]
               + samples(1.201, 1.3) + [status(101.3, SIM, 'done', stamp=1.3, trajectory_id=1)]

@@ -292,6 +292,22 @@ def test_a_move_duration_too_short_is_refused_with_the_shortest_that_passes(cell
     assert float(planned['duration']) == shortest * 1.01
 
 
+def test_with_a_budget_each_goal_takes_its_shortest_duration_within_it(cell, robot):
+    """move_duration is not used: the bang-bang CoM law at F has T = 2 sqrt(M |dS| / F)."""
+    cell.start_planner(max_shaking_force=1200.0)
+    planned = cell.send_goal(PAPER_MOVE.goal)
+    assert planned['message'] == 'planned', planned
+    start = np.array(values_of(planned['start']))
+    shift = moving_mass_times_shift(robot, 0.0, start, np.array(PAPER_MOVE.goal))
+    assert float(planned['duration']) == pytest.approx(2.0 * math.sqrt(shift / 1200.0),
+                                                       rel=1e-9)
+    assert float(planned['predicted_peak_force']) == pytest.approx(1200.0, rel=1e-9)
+    # the baseline is predicted for the same duration, for comparison
+    assert float(planned['baseline_predicted_peak_force']) > 1200.0
+    trajectory = cell.last_trajectory(1)
+    assert times_of(trajectory)[-1] == pytest.approx(float(planned['duration']), abs=1e-9)
+
+
 def moving_mass_times_shift(robot, payload, start, goal):
     """M |S_end - S_start|: the peak force of a bang-bang CoM move is 4 M |dS| / T^2."""
     masses = PointMasses.of(robot, payload)

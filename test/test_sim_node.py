@@ -14,6 +14,7 @@ from delta_balance import protocol
 from delta_balance.model.description import config_directory, GRAVITY
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import support
+from delta_balance.nodes.planner_node import object_schedule_message
 from delta_balance.nodes.sim_node import SimNode
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
@@ -26,6 +27,7 @@ from ros_helpers import hold_message, plan_message, trajectory_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
+from trajectory_msgs.msg import JointTrajectory
 
 TIMEOUT = 60.0  # s of wall time for any one condition, generous for a loaded 2-core CI
 NANOSECONDS = 1_000_000_000
@@ -261,3 +263,58 @@ def test_robot_description_carries_the_urdf_the_sim_builds(make_probe, robot):
     revolute = [joint.get('name') for joint in urdf.iter('joint')
                 if joint.get('type') == 'revolute']
     assert revolute == list(robot.joint_names)
+
+
+def test_a_trajectory_stamped_after_the_one_queued_is_queued_and_starts_at_its_stamp(
+        make_probe, robot):
+    """
+    The sim queues future-stamped moves back to back, and carries the scheduled object.
+
+    Each starts at the first step at or after its stamp; one stamped before the end of the
+    last one queued is refused; the object goes on and comes off at its scheduled stamps.
+    """
+    probe = make_probe(real_time=True, rate=1000.0)
+    schedule = probe.node.create_publisher(JointTrajectory, protocol.OBJECT_SCHEDULE,
+                                           support.RELIABLE)
+    probe.spin_until(lambda: schedule.get_subscription_count(), 'the object schedule reader')
+    current = list(probe.joint_state.position)
+    first_ns = probe.sim.now_ns() + 300_000_000
+    second_ns = first_ns + 250_000_000  # 0.05 s after the first one ends
+    attach_ns, release_ns = second_ns - 20_000_000, second_ns + 150_000_000
+    schedule.publish(object_schedule_message(attach_ns, ((0.0, 2.0), (0.17, 0.0))))  # release
+    first = probe.send(hold_message(robot, current, duration=0.2, stamp_ns=first_ns))
+    second = probe.send(hold_message(robot, current, duration=0.1, stamp_ns=second_ns))
+    overlapping = probe.send(hold_message(robot, current, duration=0.1,
+                                          stamp_ns=first_ns + 100_000_000))
+    assert (first['message'], first['queued']) == ('accepted', 'false')
+    assert (second['message'], second['queued']) == ('accepted', 'true')
+    assert overlapping['message'] == 'rejected' and overlapping['reason'].startswith('busy')
+    step_ns = 1_000_000
+    for answer, stamp_ns, payload in ((first, first_ns, 0.0), (second, second_ns, 2.0)):
+        executing = probe.status(answer['trajectory_id'], 'executing')
+        assert 0 <= executing['stamp'] - stamp_ns < step_ns
+        assert float(executing['payload']) == payload
+    def carrying():
+        return [(status['stamp'], float(status['object_mass'])) for status in probe.statuses
+                if status['message'] == 'carrying' and 'object_mass' in status]
+
+    changes = probe.spin_until(lambda: len(carrying()) == 2 and carrying(),
+                               'the object taken and let go')
+    for (stamp, mass), (planned_ns, planned_mass) in zip(changes, ((attach_ns, 2.0),
+                                                                   (release_ns, 0.0))):
+        assert 0 <= stamp - planned_ns < step_ns and mass == planned_mass
+
+
+def test_a_bad_object_schedule_is_refused_whole(make_probe, robot):
+    probe = make_probe()
+    schedule = probe.node.create_publisher(JointTrajectory, protocol.OBJECT_SCHEDULE,
+                                           support.RELIABLE)
+    probe.spin_until(lambda: schedule.get_subscription_count(), 'the object schedule reader')
+    too_heavy = object_schedule_message(probe.sim.now_ns(), ((0.0, 1.0),
+                                                             (0.01, robot.payload_max + 1)))
+    schedule.publish(too_heavy)
+    refused = probe.spin_until(lambda: next((status for status in probe.statuses
+                                             if status['message'] == 'rejected'), None),
+                               'the refusal of the schedule')
+    assert refused['reason'].startswith('object schedule: payload')
+    assert not any(status['message'] == 'carrying' for status in probe.statuses)

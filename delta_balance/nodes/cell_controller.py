@@ -177,14 +177,7 @@ class CellController(Node):
         self.set_planner_parameters(profile=profile, max_shaking_force=float(max_shaking_force))
         log = CycleLog(self.statuses)
         request = cycle_message(pick, place, lift, object_mass)
-        deadline = time.monotonic() + READY_TIMEOUT
-        while not log.answers:  # a transient refusal (the chain not answering yet): again
-            self._cycle.publish(request)
-            self.spin_until(lambda: log.read() and (log.answers or log.transient),
-                            'the planner to answer the first cycle request', timeout)
-            if log.transient and time.monotonic() > deadline:
-                raise CellError(f'cycle request 1: {log.transient[-1]["message"]}')
-            log.transient.clear()
+        self.request_cycle(request, log, timeout)
         for _ in range(1, min(REQUESTS_AHEAD, cycles)):
             self._cycle.publish(request)
         sent, moves = min(REQUESTS_AHEAD, cycles), 0
@@ -252,6 +245,26 @@ class CellController(Node):
             raise Unheard(f'{MONITOR} measured trajectory {trajectory_id} without the '
                           f'planner status of {move.label}')
         return MoveResult.from_statuses(move, planned, done, metrics)
+
+    def request_cycle(self, request, log, timeout=STEP_TIMEOUT):
+        """
+        Send a cycle request until the planner answers it other than transiently.
+
+        A transient refusal (no joint state yet, say) is the chain not answering yet, as for
+        the homing goal.  Returns the answer, the next of ``log.answers``.
+        """
+        deadline = time.monotonic() + READY_TIMEOUT
+        answered = len(log.answers)
+        while True:
+            log.transient.clear()
+            self._cycle.publish(request)
+            self.spin_until(lambda: log.read() and (len(log.answers) > answered
+                                                    or log.transient),
+                            'the planner to answer a cycle request', timeout)
+            if len(log.answers) > answered:
+                return log.answers[answered]
+            if time.monotonic() > deadline:
+                raise CellError(f'cycle request: {log.transient[-1]["message"]}')
 
     def set_planner_parameters(self, timeout=STEP_TIMEOUT, **values):
         """Set those of the planner's parameters that differ from what was last set."""
