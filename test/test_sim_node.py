@@ -294,6 +294,7 @@ def test_a_trajectory_stamped_after_the_one_queued_is_queued_and_starts_at_its_s
         executing = probe.status(answer['trajectory_id'], 'executing')
         assert 0 <= executing['stamp'] - stamp_ns < step_ns
         assert float(executing['payload']) == payload
+
     def carrying():
         return [(status['stamp'], float(status['object_mass'])) for status in probe.statuses
                 if status['message'] == 'carrying' and 'object_mass' in status]
