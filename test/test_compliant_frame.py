@@ -13,7 +13,9 @@ from delta_balance import load_robot
 from delta_balance.cli import main
 from delta_balance.commands import compare as compare_command
 from delta_balance.model.description import GRAVITY, RobotDescriptionError
+from delta_balance.model.dynamics import peak_magnitude
 from delta_balance.model.frame import Frame, FrameMode
+from delta_balance.model.frame_response import frame_reaction
 from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE, SHAPED
 from delta_balance.planning.planner import plan_move
@@ -131,6 +133,26 @@ def test_the_residuals_are_those_of_the_modes_driven_by_the_pinned_force(runs, p
     assert measured == pytest.approx(predicted_residuals(pinned, plan.duration), rel=0.05)
     # the end state and the envelope of the free vibration after it agree
     assert compliant.frame.envelope_amplitudes == pytest.approx(measured, rel=0.005)
+
+
+@pytest.mark.parametrize('profile', [BALANCED, BASELINE, SHAPED])
+def test_the_force_on_the_frame_is_the_plans_less_the_riding_mass_times_the_frames(
+        runs, profile):
+    """
+    frame_reaction against the simulator's push on its compliant base.
+
+    Sample by sample from the pinned run's force, which the servo's step transients are in;
+    the peak from the plan's too.
+    """
+    plan, pinned, compliant = runs[profile]
+    rows = len(pinned.t)
+    through_model = frame_reaction(FRAME, pinned.t, pinned.shaking_force, plan.moving_mass)
+    measured = compliant.shaking_force[:rows]
+    assert np.abs(through_model - measured).max() < 0.01 * peak_magnitude(measured)
+    predicted = frame_reaction(FRAME, plan.t, plan.shaking_force, plan.moving_mass)
+    assert peak_magnitude(predicted) == pytest.approx(peak_magnitude(measured), rel=0.01)
+    # not the rigid base's: the frame's motion changes the peak by more than that
+    assert abs(peak_magnitude(measured) / plan.peak_shaking_force - 1.0) > 0.02
 
 
 @pytest.mark.parametrize('profile', [BALANCED, BASELINE])

@@ -8,7 +8,8 @@ from delta_balance import load_robot, plan_move, PlanningError, RobotDescription
 from delta_balance.model.description import config_directory
 from delta_balance.model.frame_response import modal_response
 from delta_balance.planning.arch import CornerPath, distance_to_polyline, make_arch
-from delta_balance.planning.cycle import (frame_settling, no_settling, plan_arch, plan_cycle, rows,
+from delta_balance.planning.cycle import (frame_force, frame_settling, no_settling, plan_arch,
+                                          plan_cycle, rows,
                                           Settling)
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.paper import PAPER_MOVE
@@ -93,13 +94,36 @@ def test_every_row_keeps_the_budget(cycles):
                            'blended'}
     for row, cycle in cycles.items():
         assert cycle.peak_shaking_force <= FORCE * 1.005, row
+        # on the compliant frame too: every row needs a lower rigid-base budget for that
+        assert cycle.frame_force == pytest.approx(FORCE, rel=1e-3), row
+        assert cycle.peak_shaking_force <= cycle.budget * (1 + 1e-6) < FORCE, row
+
+
+def test_on_a_rigid_mount_the_budget_is_the_rigid_one(robot, ends):
+    rigid = replace(robot, frame=None)
+    cycle = plan_cycle(rigid, *ends, LIFT, OBJECT, FORCE, 'com_bangbang')
+    assert cycle.budget == FORCE and cycle.frame_force is None
+    assert cycle.peak_shaking_force == pytest.approx(FORCE, rel=1e-9)
+
+
+def test_the_force_on_the_frame_is_the_compliant_simulators(robot, cycles):
+    """One period from rest at the pick: the model's push on the frame against PyBullet's."""
+    from delta_balance.sim.cycle import simulate_cycle
+
+    cycle = cycles['platform_quintic']
+    run = simulate_cycle(robot, cycle, frame=robot.frame)
+    predicted = frame_force(robot.frame, cycle.timed_plans(1), cycle.cycle_time)
+    assert run.peak_shaking_force == pytest.approx(predicted, rel=0.005)
+    assert run.peak_shaking_force <= FORCE * 1.005
 
 
 def test_com_bangbang_segments_take_the_bangbang_durations(cycles):
-    for move in (cycles['com_bangbang'].carry, cycles['com_bangbang'].back):
+    cycle = cycles['com_bangbang']
+    for move in (cycle.carry, cycle.back):
         assert len(move.plans) == 3
         for plan in move.plans:
-            assert plan.duration == pytest.approx(bangbang_duration(plan), rel=1e-12)
+            assert plan.duration == pytest.approx(bangbang_duration(plan, cycle.budget),
+                                                  rel=1e-12)
 
 
 def test_with_settling_counted_the_shaped_cycle_is_the_fastest(cycles):
@@ -152,7 +176,8 @@ def test_settling_waits_count_and_see_each_arch_s_force(robot, ends):
         seen.append((t, force))
         return Settling(1e-5 * np.linalg.norm(force, axis=1).max(), 1e-4)
 
-    cycle = plan_cycle(robot, *ends, LIFT, OBJECT, FORCE, 'com_bangbang', dwell=0.03,
+    rigid = replace(robot, frame=None)  # the budget as it is: one plan per arch
+    cycle = plan_cycle(rigid, *ends, LIFT, OBJECT, FORCE, 'com_bangbang', dwell=0.03,
                        settle=settle)
     assert len(seen) == 2
     for (t, force), move in zip(seen, (cycle.carry, cycle.back)):
@@ -219,6 +244,16 @@ def test_an_arch_beyond_reach_is_refused(robot, ends):
     with pytest.raises(PlanningError, match='lift of 3 m leaves the workspace: platform '
                                             r'position \[-0.1525, 0.0, '):
         make_arch(loose, *ends, 3.0)
+
+
+def test_without_a_frame_the_shaped_cycle_is_the_bangbang_one():
+    """com_shaped reduces to com_bangbang on a robot without a frame, limits binding or not."""
+    light = load_robot(config_directory() / 'light_delta.yaml')
+    pick, place = light.home - [0.1525, 0.0, 0.0], light.home + [0.1525, 0.0, 0.0]
+    for force in (150.0, 1000.0):  # at 1,000 N the torque limit binds on every segment
+        shaped, bangbang = (plan_cycle(light, pick, place, LIFT, OBJECT, force, row)
+                            for row in ('com_shaped', 'com_bangbang'))
+        assert shaped.cycle_time == pytest.approx(bangbang.cycle_time, rel=2e-3), force
 
 
 @pytest.mark.parametrize('profile, force', [('platform_quintic', 137.7),

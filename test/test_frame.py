@@ -9,8 +9,9 @@ from delta_balance.cli import main
 from delta_balance.model.description import (default_robot_path, load_robot, robot_from_dict,
                                              RobotDescriptionError)
 from delta_balance.model.frame import Frame, frame_from_dict, FrameMode, highest_frequency
-from delta_balance.model.frame_response import (band_count, frame_figures, free_vibration_peak,
-                                                modal_response, oscillator_response,
+from delta_balance.model.frame_response import (band_count, frame_figures, frame_reaction,
+                                                free_vibration_peak, modal_response,
+                                                oscillator_response,
                                                 residual_amplitude, residual_spectrum,
                                                 settling_time)
 from delta_balance.planning.paper import PAPER_MOVE, summary
@@ -365,3 +366,19 @@ def test_the_residual_sweep_figure_is_written(robot, tmp_path):
     path = tmp_path / 'sweep.png'
     plot_residual_sweep(robot, path, frequencies=np.linspace(8.0, 60.0, 27))
     assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_the_force_on_a_frame_under_a_constant_push_is_the_closed_form():
+    """Undamped mode, force F from rest: x'' = (F/m) cos(w t), so the push is F - M x''."""
+    frame = one_mode(20.0, damping=0.0, direction=(0.6, 0.8, 0.0))
+    t = np.linspace(0.0, 0.3, 3001)
+    force = np.tile([120.0, -40.0, 25.0], (len(t), 1))
+    pushed = frame_reaction(frame, t, force, 30.0)
+    direction = np.array([0.6, 0.8, 0.0])
+    acceleration = (force[0] @ direction) / 400.0 * np.cos(2.0 * math.pi * 20.0 * t)
+    expected = force - 30.0 * acceleration[:, None] * direction
+    assert np.abs(pushed - expected).max() < 1e-9 * np.abs(force).max()
+    # a moving mass that changes (a payload put on) scales the reaction sample by sample
+    masses = np.where(t < 0.1, 30.0, 32.0)
+    assert frame_reaction(frame, t, force, masses)[t >= 0.1] == pytest.approx(
+        (force - 32.0 * acceleration[:, None] * direction)[t >= 0.1], abs=1e-9)

@@ -4,10 +4,13 @@ Time pick-and-place cycles at a shaking-force budget: how many picks per minute,
 The cycle lifts off the pick, moves across, sets down at the place (the gripper dwells at
 both), then returns empty.  Default: the standard cycle, 25 mm up, 305 mm across and 25 mm
 down, pick and place at home height on either side of home, a 2 kg object and a 1,000 N
-budget.  Each row plans both arches its way (see the notes under the table); with --sim
-every row is also run in the PyBullet simulator, the object put on and taken off as planned.
+budget, on the rigid base and on the robot's frame (--rigid: the rigid base alone).  Each
+row plans both arches its way (see the notes under the table); with --sim every row is also
+run in the PyBullet simulator, on the compliant frame where the robot has one, the object put
+on and taken off as planned.
 """
 
+from dataclasses import replace
 import json
 import sys
 
@@ -22,6 +25,7 @@ COLUMNS = (('profile', 'profile', 17, ''), ('motion s', 'motion_time', 8, '.4f')
            ('settle s', 'settle_time', 8, '.4f'), ('cycle s', 'cycle_time', 7, '.4f'),
            ('cycles/min', 'cycles_per_minute', 10, '.1f'),
            ('peak F N', 'peak_shaking_force', 8, '.1f'),
+           ('on frame N', 'peak_frame_force', 10, '.1f'),
            ('pick res. m', 'pick_residual', 11, '.2e'),
            ('place res. m', 'place_residual', 12, '.2e'))
 SIM_COLUMNS = (('sim cycle s', 'sim_cycle_time', 11, '.4f'),
@@ -44,6 +48,9 @@ def add_arguments(parser):
                         help=f'rows to plan (default all: {",".join(rows())})')
     parser.add_argument('--dwell', type=float, default=DWELL, metavar='S',
                         help=f'gripper time at the pick and at the place, s (default {DWELL:g})')
+    parser.add_argument('--rigid', action='store_true',
+                        help="plan as on a rigid mount: the description's frame left out (no "
+                             'settling, the budget on the rigid-base force only)')
     parser.add_argument('--clearance', type=float, default=CLEARANCE, metavar='M',
                         help='how far the blended arch may stray from the gate path, m '
                              f'(default {CLEARANCE:g})')
@@ -58,6 +65,8 @@ def add_arguments(parser):
 
 def run(args):
     robot = load_robot(args.robot)
+    if args.rigid:
+        robot = replace(robot, frame=None)
     pick, place = standard_cycle(robot)
     pick = pick if args.pick is None else args.pick
     place = place if args.place is None else args.place

@@ -46,6 +46,24 @@ def modal_response(frame, t, force):
     return FrameResponse(t, displacements, velocities)
 
 
+def frame_reaction(frame, t, force, riding_mass):
+    r"""
+    Return the force (N, 3) N that the robot puts on its compliant ``frame`` at times ``t``.
+
+    ``t`` (N,) s; ``force`` (N, 3) is its shaking force on a rigid base, which drives the
+    modes (their modal masses include what rides on them).  The robot's ``riding_mass`` M
+    (kg, scalar or (N,)), the mass that the shaking force accelerates, rides on the base,
+    which accelerates by a = sum_k d_k x_k'' with x_k'' = F . d_k / m_k - 2 zeta_k w_k x_k'
+    - w_k^2 x_k: to move with it the robot pushes on the base by M a less, F - M a.
+    """
+    response = modal_response(frame, t, force)
+    omega, damping, mass, directions = _mode_arrays(frame)
+    accelerations = (np.asarray(force, dtype=float) @ directions.T / mass
+                     - 2.0 * damping * omega * response.velocities
+                     - omega ** 2 * response.displacements)
+    return force - np.asarray(riding_mass, dtype=float)[..., None] * (accelerations @ directions)
+
+
 def oscillator_response(t, load, omega, damping):
     r"""
     Solve x'' + 2 zeta w x' + w^2 x = load from rest at t[0], exactly for a piecewise-linear load.

@@ -113,10 +113,15 @@ def _searched_timing(robot, start, goal, force, payload, profile, rate):
     _check_moves(reference, start, goal)
     found = searched_duration(lambda duration: plan_at(duration).peak_shaking_force, force,
                               force_duration(reference, force))
-    durations = _limit_durations(robot, plan_at(found), profile)
-    durations[FORCE_LIMIT] = found
-    duration = max(durations.values())
-    _check_duration(duration, durations, force, profile)
+    duration = found
+    for _ in range(GRID_ITERATIONS):  # the law changes with T: its limits are re-read at T
+        durations = _limit_durations(robot, plan_at(duration), profile)
+        durations[FORCE_LIMIT] = found
+        needed = max(durations.values())
+        _check_duration(needed, durations, force, profile)
+        if needed <= duration * (1.0 + AGREEMENT):
+            break
+        duration = needed
     return BudgetTiming(float(duration), max(durations, key=durations.get), durations)
 
 

@@ -6,23 +6,32 @@ object, wait for the frame to settle, dwell at the place (the gripper opens), th
 empty, wait for the frame to settle.  Each arch is planned by one *row*: a planner profile
 in segments (rest to rest at the corners, each at its shortest duration under the budget),
 Ruckig segments, or the blended arch timed by toppra.  Cycle time = motion + dwell + settle.
+
+On a compliant frame the robot pushes on its base by its shaking force less its moving mass
+times the base's acceleration (model/frame_response.frame_reaction): the budget holds on
+both.  Where the frame's force would pass it, every part is planned to a lower rigid-base
+budget, the largest that keeps the force on the frame within the budget (brentq).
 """
 
 from dataclasses import dataclass, fields, replace
 import math
 
 from delta_balance.model.description import check_payload, RobotDescriptionError
-from delta_balance.model.frame_response import frame_figures
+from delta_balance.model.dynamics import peak_magnitude
+from delta_balance.model.frame_response import frame_figures, frame_reaction
 from delta_balance.planning.arch import CornerPath, make_arch
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.planner import Plan, plan_move, PROFILES
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
+from scipy.optimize import brentq
 
 DWELL = 0.05  # s the gripper needs to close or open
 CLEARANCE = 0.005  # m the blended arch may stray from the gate path
 JERK = 2000.0  # m/s^3, the jerk limit of the jerk-limited Ruckig row
+BUDGET_TOLERANCE = 1e-4  # relative: how close to the budget the frame's force is planned
+LOAD_STEP = 1e-6  # s over which the force on the frame falls to 0 after a move, rises before
 # The standard cycle: pick and place ACROSS apart on either side of home, over LIFT, with an
 # object of OBJECT_MASS, to a shaking-force BUDGET.
 ACROSS, LIFT, OBJECT_MASS, BUDGET = 0.305, 0.025, 2.0, 1000.0  # m, m, kg, N
@@ -182,6 +191,10 @@ class Cycle:
     carry: ArchMove
     back: ArchMove
     approach: ArchMove = None
+    budget: float = None  # N, the rigid-base budget its parts were planned to
+    # N, peak force on the frame over two periods from rest, as a cell repeats them from the
+    # place (pick_place_timeline); None without a frame
+    frame_force: float = None
 
     @property
     def motion_time(self):
@@ -202,6 +215,12 @@ class Cycle:
     @property
     def peak_shaking_force(self):
         return max(self.carry.peak_shaking_force, self.back.peak_shaking_force)
+
+    def timed_plans(self, periods=1):
+        """Return (start, plan) of every move of ``periods`` periods, times from the pick."""
+        return tuple((period * self.cycle_time + stage.start, stage.plan)
+                     for period in range(periods) for stage in self.stages()
+                     if stage.plan is not None)
 
     @property
     def pick_residual(self):
@@ -238,6 +257,7 @@ class Cycle:
                 'settle_time': self.settle_time, 'cycle_time': self.cycle_time,
                 'cycles_per_minute': self.cycles_per_minute,
                 'peak_shaking_force': self.peak_shaking_force,
+                'peak_frame_force': self.frame_force,
                 'pick_residual': self.pick_residual, 'place_residual': self.place_residual}
 
 
@@ -251,6 +271,63 @@ def plan_arch(robot, arch, payload, max_shaking_force, row='com_bangbang', rate=
     settle = frame_settling(robot) if settle is None else settle
     joined = join_plans(plans)
     return ArchMove(plans, float(payload), settle(joined.t, joined.shaking_force))
+
+
+def frame_force(frame, timed_plans, end):
+    """
+    Peak force (N) on ``frame`` of plans run from rest at their start times, until ``end`` s.
+
+    Between the plans the robot is at rest: its force steps to 0 after each (over
+    LOAD_STEP) and the frame rings on.  ``timed_plans`` are (start s, Plan), in order.
+    """
+    t, force, mass, clock = [], [], [], 0.0
+    zero = np.zeros((2, 3))
+    for start, plan in timed_plans:
+        if start - clock > 2.0 * LOAD_STEP:
+            t.append([clock + LOAD_STEP, start - LOAD_STEP])
+            force.append(zero)
+            mass.append(np.full(2, plan.moving_mass))
+        t.append(start + plan.t)
+        force.append(plan.shaking_force)
+        mass.append(np.full(len(plan.t), plan.moving_mass))
+        clock = start + plan.duration
+    if end - clock > 2.0 * LOAD_STEP:
+        t.append([clock + LOAD_STEP, end])
+        force.append(zero)
+        mass.append(mass[-1][:2])
+    t = np.concatenate(t)
+    keep = np.concatenate([[True], np.diff(t) > 0.0])  # where plans meet, the later sample
+    return peak_magnitude(frame_reaction(frame, t[keep], np.concatenate(force)[keep],
+                                         np.concatenate(mass)[keep]))
+
+
+def within_frame_budget(plan_at, max_shaking_force):
+    """
+    Return ``plan_at(budget)`` at the largest budget whose frame force is within the budget.
+
+    The budget is at most ``max_shaking_force`` (N), and the ``frame_force`` of what
+    ``plan_at`` returns (None without a frame) at most ``max_shaking_force`` too.
+
+    The frame's force grows about as the budget does: the search starts one step below the
+    first excess in that ratio and ends in brentq, to BUDGET_TOLERANCE.
+    """
+    planned = {}
+
+    def excess(budget):
+        if budget not in planned:
+            planned[budget] = plan_at(budget)
+        peak = planned[budget].frame_force
+        return 0.0 if peak is None else peak - max_shaking_force
+
+    high = max_shaking_force
+    if excess(high) <= max_shaking_force * BUDGET_TOLERANCE:
+        return planned[high]
+    low = high
+    while excess(low) > 0.0:
+        low, high = low * max_shaking_force / (excess(low) + max_shaking_force), low
+    budget = brentq(excess, low, high, xtol=BUDGET_TOLERANCE * low)
+    return planned[budget] if excess(budget) <= max_shaking_force * BUDGET_TOLERANCE \
+        else planned[low]
 
 
 def plan_cycle(robot, pick, place, lift, object_mass, max_shaking_force, row='com_bangbang',
@@ -268,14 +345,24 @@ def plan_cycle(robot, pick, place, lift, object_mass, max_shaking_force, row='co
     dwell = 0.0 if dwell == 0 else as_positive('dwell', dwell)
     as_positive('clearance', clearance)
     force = as_positive('max_shaking_force', max_shaking_force)
-    options = {'max_shaking_force': force, 'row': row, 'rate': rate, 'clearance': clearance,
-               'settle': settle}
-    carry = plan_arch(robot, arch, object_mass, **options)
-    back = plan_arch(robot, arch.backwards(), 0.0, **options)
-    approach = None
+    options = {'row': row, 'rate': rate, 'clearance': clearance, 'settle': settle}
+
+    def cycle_at(budget):
+        cycle = Cycle(row, float(dwell), force,
+                      plan_arch(robot, arch, object_mass, budget, **options),
+                      plan_arch(robot, arch.backwards(), 0.0, budget, **options),
+                      budget=budget)
+        if robot.frame is None:
+            return cycle
+        request = PickPlace(cycle.back, cycle.carry, cycle.dwell, object_mass)
+        return replace(cycle, frame_force=frame_force(robot.frame,
+                                                      *pick_place_timeline(request)))
+
+    cycle = within_frame_budget(cycle_at, force)
     if start is not None and not np.allclose(start, arch.pick, rtol=0.0, atol=1e-9):
-        approach = plan_arch(robot, make_arch(robot, start, arch.pick, lift), 0.0, **options)
-    return Cycle(row, float(dwell), force, carry, back, approach)
+        cycle = replace(cycle, approach=plan_arch(robot, make_arch(robot, start, arch.pick, lift),
+                                                  0.0, cycle.budget, **options))
+    return cycle
 
 
 @dataclass(frozen=True)
@@ -287,12 +374,15 @@ class PickPlace:
     pick) runs first and the frame settles; the gripper closes (``attach_time``) and dwells;
     ``to_place`` carries the object and the frame settles; the gripper opens
     (``release_time``) and dwells.  The next request starts at ``duration``, from the place.
+    Its budget holds on the frame when the cell makes it twice in a row from rest.
     """
 
     to_pick: ArchMove
     to_place: ArchMove
     dwell: float
     object_mass: float
+    budget: float = None  # N, the rigid-base budget its moves were planned to
+    frame_force: float = None  # N, peak force on the frame, from rest, None without one
 
     @property
     def attach_time(self):
@@ -324,6 +414,12 @@ class PickPlace:
         return max(move.peak_shaking_force for _, _, move in self.moves)
 
 
+def pick_place_timeline(request, repeats=2):
+    """Return (start, Plan) of the moves of ``request`` made ``repeats`` times, and the end."""
+    return ([(repeat * request.duration + start, move.plan) for repeat in range(repeats)
+             for _, start, move in request.moves], repeats * request.duration)
+
+
 def plan_pick_place(robot, start, pick, place, lift, object_mass, max_shaking_force,
                     row='com_bangbang', payload=0.0, dwell=DWELL, rate=1000.0,
                     clearance=CLEARANCE, settle=None):
@@ -343,12 +439,23 @@ def plan_pick_place(robot, start, pick, place, lift, object_mass, max_shaking_fo
         except RobotDescriptionError as error:
             raise PlanningError(f'{name}: {error}') from None
     dwell = 0.0 if dwell == 0 else as_positive('dwell', dwell)
-    options = {'max_shaking_force': as_positive('max_shaking_force', max_shaking_force),
-               'row': row, 'rate': rate, 'clearance': as_positive('clearance', clearance),
+    force = as_positive('max_shaking_force', max_shaking_force)
+    options = {'row': row, 'rate': rate, 'clearance': as_positive('clearance', clearance),
                'settle': settle}
     start = as_point('start', start)
-    to_pick = None
+    approach = None
     if not np.allclose(start, arch.pick, rtol=0.0, atol=1e-9):
-        to_pick = plan_arch(robot, make_arch(robot, start, arch.pick, lift), payload, **options)
-    to_place = plan_arch(robot, arch, payload + object_mass, **options)
-    return PickPlace(to_pick, to_place, float(dwell), float(object_mass))
+        approach = make_arch(robot, start, arch.pick, lift)
+
+    def request_at(budget):
+        request = PickPlace(
+            None if approach is None else plan_arch(robot, approach, payload, budget,
+                                                    **options),
+            plan_arch(robot, arch, payload + object_mass, budget, **options), float(dwell),
+            float(object_mass), budget)
+        if robot.frame is None:
+            return request
+        return replace(request, frame_force=frame_force(robot.frame,
+                                                        *pick_place_timeline(request)))
+
+    return within_frame_budget(request_at, force)
