@@ -38,6 +38,8 @@ DURATION_TOLERANCE = 1e-4
 """s: the bisection stops when the shortest passing duration is known to this."""
 MAX_SEARCH_STEPS = 40
 """LPs the shortest-duration search may solve (growth by 3/2, then bisection)."""
+LAW_CACHE_SIZE = 2048
+"""Laws kept: planning a pick and place to a budget on the frame solves some 500 LPs."""
 
 
 @dataclass(frozen=True)
@@ -218,7 +220,7 @@ class _Optimum:
     bands: list
 
 
-@functools.lru_cache(maxsize=128)
+@functools.lru_cache(maxsize=LAW_CACHE_SIZE)
 def _solve(move):
     optimum = _optimum(move)
     if optimum.accelerations is None:
