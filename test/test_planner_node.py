@@ -407,6 +407,22 @@ def test_profile_and_duration_change_while_it_runs(cell, robot):
     assert times_of(cell.last_trajectory(1))[-1] == pytest.approx(0.2, abs=1e-9)
 
 
+def test_a_goal_sent_again_is_planned_alike_and_anew_once_a_setting_changed(cell, robot):
+    cell.start_planner()
+    first, again = cell.send_goal(PAPER_MOVE.goal), cell.send_goal(PAPER_MOVE.goal)
+    assert (first.pop('goal_id'), again.pop('goal_id')) == ('1', '2')
+    assert again == first and cell.last_trajectory(2) == cell.last_trajectory(1)
+    results = cell.set_parameters(baseline_profile='com_quintic', sample_rate=500.0)
+    assert [result.successful for result in results] == [True, True]
+    changed = cell.send_goal(PAPER_MOVE.goal)
+    baseline = plan_move(robot, values_of(changed['start']), PAPER_MOVE.goal,
+                         PAPER_MOVE.duration, profile='com_quintic', rate=500.0)
+    assert changed['baseline_profile'] == 'com_quintic'
+    assert float(changed['baseline_predicted_peak_force']) == baseline.peak_shaking_force
+    assert changed['points'] == str(len(cell.last_trajectory(3).points)) == \
+        str(len(baseline.t) - 1)
+
+
 DEFAULTS = {'profile': 'com_bangbang', 'baseline_profile': 'platform_quintic',
             'move_duration': 0.1264, 'sample_rate': 1000.0, 'frame_id': 'delta_base',
             'state_timeout': 1.0, 'robot_config': ''}

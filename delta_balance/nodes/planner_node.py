@@ -26,6 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -38,6 +39,10 @@ IN_FLIGHT_GRACE = 5.0
 CYCLE_LEAD = 0.1
 REQUEST_CACHE_SIZE = 32  # pick and places planned before, whose plans are kept
 SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is there
+# Planned goals kept with their trajectory and status keys: a cell repeats its moves, and a
+# goal seen again (same start, goal, duration or budget, payload, profiles, rate) is not
+# planned again.
+PLAN_CACHE = 64
 PARAMETERS = (
     parameters.ROBOT_CONFIG,
     parameters.Spec('profile', 'com_bangbang', 'how goals are planned', choices=PROFILES),
@@ -78,6 +83,7 @@ class PlannerNode(Node):
         self._in_flight = None  # the sim's trajectory_id of the move sent ('' until accepted)
         self._in_flight_deadline = 0.0  # time.monotonic() after which it is given up on
         self._goal_count = 0
+        self._plans = functools.lru_cache(maxsize=PLAN_CACHE)(self._plan)
         self._trajectories = self.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
                                                    support.RELIABLE)
         self._status = self.create_publisher(DiagnosticArray, protocol.PLANNER_STATUS,
@@ -148,22 +154,19 @@ class PlannerNode(Node):
                 raise DeltaBalanceError(f'goal frame {message.header.frame_id!r} is not {frame!r}')
             values['start'] = self._start()
             self._check_ready()
-            plan = plan_move(self.robot, values['start'], goal, duration, self._payload,
-                             profile, self._parameter('sample_rate'),
-                             max_shaking_force=budget or None)
+            duration, trajectory, planned = self._plans(
+                tuple(values['start']), tuple(goal), duration, budget or None, self._payload,
+                profile, self._parameter('baseline_profile'), self._parameter('sample_rate'))
         except DeltaBalanceError as error:
             values['shortest_duration'] = getattr(error, 'shortest_duration', None)
             self._refuse(f'goal {self._goal_count}', error, values)
             return
-        trajectory = trajectory_message(plan)
-        values.update(points=len(trajectory.points), **predictions(self.robot, plan),
-                      **self._baseline(values['start'], goal, plan.duration))
-        values[Key.DURATION] = plan.duration
+        values.update(planned)
         # The status goes first: whoever sees the robot react has already seen the plan.
         self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
         self._trajectories.publish(trajectory)
         self._in_flight = ''
-        self._in_flight_deadline = time.monotonic() + plan.duration + IN_FLIGHT_GRACE
+        self._in_flight_deadline = time.monotonic() + duration + IN_FLIGHT_GRACE
 
     def _refuse(self, what, error, values):
         """Log and publish the refusal of a request; a NotReady one is marked transient."""
@@ -301,13 +304,26 @@ class PlannerNode(Node):
                            f'{self._cycle_end[0] / support.NANOSECONDS:.3f} s')
         self._in_flight = None
 
-    def _baseline(self, start, goal, duration):
+    def _plan(self, start, goal, duration, budget, payload, profile, baseline_profile, rate):
+        """
+        Plan a move: its duration, its trajectory serialised, its status keys (or raise).
+
+        The status keys are the duration, the trajectory's points, the predictions and the
+        baseline's (the same move in the same duration).
+        """
+        plan = plan_move(self.robot, start, goal, duration, payload, profile, rate,
+                         max_shaking_force=budget)
+        trajectory = trajectory_message(plan)
+        return plan.duration, serialize_message(trajectory), dict(
+            points=len(trajectory.points), **predictions(self.robot, plan),
+            **self._baseline(start, goal, plan.duration, payload, baseline_profile, rate),
+            **{Key.DURATION: plan.duration})
+
+    def _baseline(self, start, goal, duration, payload, profile, rate):
         """Predictions of the same move with the baseline profile (its reason if refused)."""
-        profile = self._parameter('baseline_profile')
         values = {Key.BASELINE + Key.PROFILE: profile}
         try:
-            plan = plan_move(self.robot, start, goal, duration, self._payload, profile,
-                             self._parameter('sample_rate'))
+            plan = plan_move(self.robot, start, goal, duration, payload, profile, rate)
         except DeltaBalanceError as error:
             return dict(values, **{Key.BASELINE + Key.REASON: str(error)})
         return dict(values, **{Key.BASELINE + key: value
