@@ -101,8 +101,8 @@ class PlannerNode(Node):
         self._cycle_end = None  # (stamp ns, platform position) where the queued cycles end
         self._last_cycle_end = None  # platform position where the last cycles ended
         self._joint_states = self.create_subscription(
-            JointState, protocol.JOINT_STATES, lambda _: None, support.SENSOR_DATA,
-            callback_group=support.ReadOnDemand())  # read when a goal comes
+            JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST,
+            callback_group=support.ReadOnDemand())  # the latest, read when a goal comes
         # Read when a goal comes too: every answer of the sim received before it counts.
         self._sim_statuses = self.create_subscription(
             DiagnosticArray, protocol.SIM_STATUS, lambda _: None, support.RELIABLE,

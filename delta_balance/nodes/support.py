@@ -22,6 +22,9 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      history=HistoryPolicy.KEEP_LAST)
 SENSOR_DATA = qos_profile_sensor_data
+# A reader that needs only the latest sample of a stream: one kept, so one is taken.
+LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                    durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 # The 1 kHz streams: reliable, as ros2_control's broadcasters publish them, so that a default
 # subscriber and a best-effort (sensor data) one both match; 0.1 s of history to resend from.
 STREAM = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
