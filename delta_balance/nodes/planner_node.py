@@ -84,6 +84,9 @@ class PlannerNode(Node):
         self._in_flight_deadline = 0.0  # time.monotonic() after which it is given up on
         self._goal_count = 0
         self._plans = functools.lru_cache(maxsize=PLAN_CACHE)(self._plan)
+        # A robot at rest comes back to the same joint positions: their platform position too.
+        self._platform_at = functools.lru_cache(maxsize=PLAN_CACHE)(
+            lambda alpha: tuple(forward_kinematics(self.robot, np.array(alpha))))
         self._trajectories = self.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
                                                    support.RELIABLE)
         self._status = self.create_publisher(DiagnosticArray, protocol.PLANNER_STATUS,
@@ -155,7 +158,7 @@ class PlannerNode(Node):
             values['start'] = self._start()
             self._check_ready()
             duration, trajectory, planned = self._plans(
-                tuple(values['start']), tuple(goal), duration, budget or None, self._payload,
+                values['start'], tuple(goal), duration, budget or None, self._payload,
                 profile, self._parameter('baseline_profile'), self._parameter('sample_rate'))
         except DeltaBalanceError as error:
             values['shortest_duration'] = getattr(error, 'shortest_duration', None)
@@ -287,9 +290,8 @@ class PlannerNode(Node):
         missing = [name for name in self.robot.joint_names if name not in names]
         if missing:
             raise DeltaBalanceError(f'the latest joint state has no {missing[0]!r}')
-        positions = np.array([self._joint_state.position[names.index(name)]
-                              for name in self.robot.joint_names])
-        return forward_kinematics(self.robot, positions)
+        return self._platform_at(tuple(self._joint_state.position[names.index(name)]
+                                       for name in self.robot.joint_names))
 
     def _check_ready(self):
         """Refuse a goal whose trajectory would be lost, or would meet a move in flight."""
