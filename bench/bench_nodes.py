@@ -105,10 +105,10 @@ def report(profile, goals, planned, trajectories, results, wall, contents):
     latencies = (trajectories - goals) * 1e-6
     print(f'goal -> trajectory over DDS, {len(goals)} goals, ms: '
           f'{percentiles(latencies)} (goal: p95 <= 5)')
-    print(f'  the first out and back (planned, not from the cache), ms: '
-          f'{", ".join(f"{latency:.2f}" for latency in latencies[:2])}')
-    print(f'  of which goal -> planner status stamped (both plans made), ms: '
+    print(f'  of which goal -> planner status stamped (both plans made or cached), ms: '
           f'{percentiles(planned - goals, 1e-6)}')
+    print(f'  goal -> trajectory of the first out and back (planned, not from the cache), ms: '
+          f'{", ".join(f"{latency:.2f}" for latency in latencies[:2])}')
     wrench = contents.wrench
     received, stamps = wrench.receive_time, wrench.stamp
     steps = round((stamps.max() - stamps.min()) * 1000.0) + 1  # sim_node.yaml: 1000 Hz
