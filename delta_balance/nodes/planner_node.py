@@ -26,6 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -38,6 +39,10 @@ IN_FLIGHT_GRACE = 5.0
 CYCLE_LEAD = 0.1
 REQUEST_CACHE_SIZE = 32  # pick and places planned before, whose plans are kept
 SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is there
+# Planned goals kept with their trajectory and status keys: a cell repeats its moves, and a
+# goal seen again (same start, goal, duration or budget, payload, profiles, rate) is not
+# planned again.
+PLAN_CACHE = 64
 PARAMETERS = (
     parameters.ROBOT_CONFIG,
     parameters.Spec('profile', 'com_bangbang', 'how goals are planned', choices=PROFILES),
@@ -78,6 +83,10 @@ class PlannerNode(Node):
         self._in_flight = None  # the sim's trajectory_id of the move sent ('' until accepted)
         self._in_flight_deadline = 0.0  # time.monotonic() after which it is given up on
         self._goal_count = 0
+        self._plans = functools.lru_cache(maxsize=PLAN_CACHE)(self._plan)
+        # A robot at rest comes back to the same joint positions: their platform position too.
+        self._platform_at = functools.lru_cache(maxsize=PLAN_CACHE)(
+            lambda alpha: tuple(forward_kinematics(self.robot, np.array(alpha))))
         self._trajectories = self.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
                                                    support.RELIABLE)
         self._status = self.create_publisher(DiagnosticArray, protocol.PLANNER_STATUS,
@@ -95,8 +104,8 @@ class PlannerNode(Node):
         self._cycle_end = None  # (stamp ns, platform position) where the queued cycles end
         self._last_cycle_end = None  # platform position where the last cycles ended
         self._joint_states = self.create_subscription(
-            JointState, protocol.JOINT_STATES, lambda _: None, support.SENSOR_DATA,
-            callback_group=support.ReadOnDemand())  # read when a goal comes
+            JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST,
+            callback_group=support.ReadOnDemand())  # the latest, read when a goal comes
         # Read when a goal comes too: every answer of the sim received before it counts.
         self._sim_statuses = self.create_subscription(
             DiagnosticArray, protocol.SIM_STATUS, lambda _: None, support.RELIABLE,
@@ -148,22 +157,19 @@ class PlannerNode(Node):
                 raise DeltaBalanceError(f'goal frame {message.header.frame_id!r} is not {frame!r}')
             values['start'] = self._start()
             self._check_ready()
-            plan = plan_move(self.robot, values['start'], goal, duration, self._payload,
-                             profile, self._parameter('sample_rate'),
-                             max_shaking_force=budget or None)
+            duration, trajectory, planned = self._plans(
+                values['start'], tuple(goal), duration, budget or None, self._payload,
+                profile, self._parameter('baseline_profile'), self._parameter('sample_rate'))
         except DeltaBalanceError as error:
             values['shortest_duration'] = getattr(error, 'shortest_duration', None)
             self._refuse(f'goal {self._goal_count}', error, values)
             return
-        trajectory = trajectory_message(plan)
-        values.update(points=len(trajectory.points), **predictions(self.robot, plan),
-                      **self._baseline(values['start'], goal, plan.duration))
-        values[Key.DURATION] = plan.duration
+        values.update(planned)
         # The status goes first: whoever sees the robot react has already seen the plan.
         self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
         self._trajectories.publish(trajectory)
         self._in_flight = ''
-        self._in_flight_deadline = time.monotonic() + plan.duration + IN_FLIGHT_GRACE
+        self._in_flight_deadline = time.monotonic() + duration + IN_FLIGHT_GRACE
 
     def _refuse(self, what, error, values):
         """Log and publish the refusal of a request; a NotReady one is marked transient."""
@@ -284,9 +290,8 @@ class PlannerNode(Node):
         missing = [name for name in self.robot.joint_names if name not in names]
         if missing:
             raise DeltaBalanceError(f'the latest joint state has no {missing[0]!r}')
-        positions = np.array([self._joint_state.position[names.index(name)]
-                              for name in self.robot.joint_names])
-        return forward_kinematics(self.robot, positions)
+        return self._platform_at(tuple(self._joint_state.position[names.index(name)]
+                                       for name in self.robot.joint_names))
 
     def _check_ready(self):
         """Refuse a goal whose trajectory would be lost, or would meet a move in flight."""
@@ -301,13 +306,26 @@ class PlannerNode(Node):
                            f'{self._cycle_end[0] / support.NANOSECONDS:.3f} s')
         self._in_flight = None
 
-    def _baseline(self, start, goal, duration):
+    def _plan(self, start, goal, duration, budget, payload, profile, baseline_profile, rate):
+        """
+        Plan a move: its duration, its trajectory serialised, its status keys (or raise).
+
+        The status keys are the duration, the trajectory's points, the predictions and the
+        baseline's (the same move in the same duration).
+        """
+        plan = plan_move(self.robot, start, goal, duration, payload, profile, rate,
+                         max_shaking_force=budget)
+        trajectory = trajectory_message(plan)
+        return plan.duration, serialize_message(trajectory), dict(
+            points=len(trajectory.points), **predictions(self.robot, plan),
+            **self._baseline(start, goal, plan.duration, payload, baseline_profile, rate),
+            **{Key.DURATION: plan.duration})
+
+    def _baseline(self, start, goal, duration, payload, profile, rate):
         """Predictions of the same move with the baseline profile (its reason if refused)."""
-        profile = self._parameter('baseline_profile')
         values = {Key.BASELINE + Key.PROFILE: profile}
         try:
-            plan = plan_move(self.robot, start, goal, duration, self._payload, profile,
-                             self._parameter('sample_rate'))
+            plan = plan_move(self.robot, start, goal, duration, payload, profile, rate)
         except DeltaBalanceError as error:
             return dict(values, **{Key.BASELINE + Key.REASON: str(error)})
         return dict(values, **{Key.BASELINE + key: value
