@@ -91,7 +91,8 @@ def test_a_hundred_cycles_run_without_gaps_every_move_measured(cell, robot):
     planned = [change for request in report.requests
                for change in ((float(request[Key.ATTACH_TIME]), OBJECT_MASS),
                               (float(request[Key.RELEASE_TIME]), 0.0))]
-    changes = [change for change in report.object_changes if change[0] >= planned[0][0] - 0.5]
+    first = float(report.requests[0][Key.START_TIME])  # what came before is the last test's
+    changes = [change for change in report.object_changes if change[0] >= first]
     assert len(changes) == len(planned)
     assert np.all(np.abs(np.array(changes) - np.array(planned)).max(axis=0) <= [1.5e-3, 1e-12])
     carried = [float(move[Key.PAYLOAD]) for move in report.moves]
