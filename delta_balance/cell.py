@@ -233,6 +233,7 @@ class CycleReport:
     def lines(self):
         """Return the cycle's figures, planned and measured, as the controller prints them."""
         residual = Key.FRAME_WORST_RESIDUAL_AMPLITUDE
+        on_frame = self.figure(Key.PREDICTED + Key.FRAME_FORCE, self.requests)
         return [
             f'{self.profile}: {len(self.requests)} pick and places, {len(self.moves)} moves '
             'measured',
@@ -240,11 +241,14 @@ class CycleReport:
             f'{self.measured_cycle_time:.4f} s measured ({60.0 / self.planned_cycle_time:.1f} '
             f'and {60.0 / self.measured_cycle_time:.1f} cycles/min); worst cycle '
             f'{100.0 * self.worst_cycle_time_error:.2f} % off its plan; '
-            + (f'{len(self.gaps)} requests started late (planned after the moves before them '
-               f'had ended), by up to {self.gaps.max():.3f} s' if len(self.gaps) else
+            + (f'{len(self.gaps)} of {len(self.requests)} requests started late (planned '
+               f'after the moves before them had ended), by up to {self.gaps.max():.3f} s'
+               if len(self.gaps) else
                'every request started as the one before ended'),
-            f'  peak shaking force {self.figure(Key.PREDICTED_PEAK_FORCE, self.requests):.1f} N '
-            f'planned, {self.figure(Key.PEAK_FORCE):.1f} N measured',
+            f'  peak shaking force on a rigid base '
+            f'{self.figure(Key.PREDICTED_PEAK_FORCE, self.requests):.1f} N planned'
+            + (f' (on the frame {on_frame:.1f} N)' if math.isfinite(on_frame) else '')
+            + f', {self.figure(Key.PEAK_FORCE):.1f} N measured',
             f'  frame residual on arrival '
             f'{1e6 * self.figure(Key.PREDICTED + residual, self.requests):.1f} um '
             f'planned, {1e6 * self.figure(residual):.1f} um measured (worst over modes and moves)']

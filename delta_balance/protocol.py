@@ -95,6 +95,8 @@ class Key:
     ATTACH_TIME = 'attach_time'
     RELEASE_TIME = 'release_time'
     OBJECT_MASS = 'object_mass'
+    RIGID_BUDGET = 'rigid_budget'  # N: the budget on a rigid base that keeps the frame's force
+    FRAME_FORCE = 'frame_force'    # N: peak force on the compliant frame (prefixed predicted_)
     # The frame's figures of a move, worst over modes (m, s), and each mode's residual (m):
     FRAME_RESIDUAL_AMPLITUDE = 'frame_residual_amplitude'
     FRAME_WORST_RESIDUAL_AMPLITUDE = 'frame_worst_residual_amplitude'  # over f (1 -+ u) too

@@ -87,28 +87,44 @@ def test_a_goal_to_one_cell_moves_only_that_cell_and_each_monitor_records_its_ow
                                       if connection.msgcount}
 
 
-def readme_client():
-    """Return the README's cell-controller snippet: the python block after its intro."""
+def readme_client(after='A cell controller (a PLC bridge, a script) talks to the suite'):
+    """Return a README controller snippet: the first python block after ``after``."""
     readme = (REPO / 'README.md').read_text(encoding='utf-8')
-    start = readme.index('A cell controller (a PLC bridge, a script) talks to the suite')
-    return re.search(r'```python\n(.*?)```', readme[start:], re.S).group(1)
+    return re.search(r'```python\n(.*?)```', readme[readme.index(after):], re.S).group(1)
 
 
-@pytest.mark.parametrize('run', range(STARTUP_RUNS))
-def test_a_client_that_starts_with_the_nodes_measures_its_first_move(run, ros_env, tmp_path):
-    client = subprocess.Popen([sys.executable, '-c', readme_client()], env=ros_env,
+def run_with_the_nodes(code, environment, folder):
+    """Start ``code`` and the nodes at the same moment; return its exit status and output."""
+    client = subprocess.Popen([sys.executable, '-c', code], env=environment,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                              cwd=tmp_path)
-    nodes = NodeProcesses(dict(os.environ, **ros_env), tmp_path)
+                              cwd=folder)
+    nodes = NodeProcesses(dict(os.environ, **environment), folder)
     try:
         for name in NODES:
-            nodes.start(name, [f'bag_path:={tmp_path / "bag"}'] if name == 'monitor_node'
+            nodes.start(name, [f'bag_path:={folder / "bag"}'] if name == 'monitor_node'
                         else [])
         output, _ = client.communicate(timeout=CLIENT_TIMEOUT)
     finally:
         client.kill()
         nodes.stop_all()
-    assert client.returncode == 0, output
+    return client.returncode, output
+
+
+@pytest.mark.parametrize('run', range(STARTUP_RUNS))
+def test_a_client_that_starts_with_the_nodes_measures_its_first_move(run, ros_env, tmp_path):
+    returncode, output = run_with_the_nodes(readme_client(), ros_env, tmp_path)
+    assert returncode == 0, output
     assert 'planned 4.0 kg' in output, output
     metrics = re.search(r"^\{'trajectory_id'.*\}$", output, re.M)
     assert metrics is not None and "'interrupted': 'false'" in metrics.group(0), output
+
+
+def test_the_readme_cycle_client_gets_three_cycles_queued_back_to_back(ros_env, tmp_path):
+    returncode, output = run_with_the_nodes(readme_client('### Cycles over the topics'),
+                                            ros_env, tmp_path)
+    assert returncode == 0, output
+    answers = [line.split() for line in output.splitlines() if line.startswith('queued ')]
+    assert [answer[1] for answer in answers] == ['1', '2', '3'], output
+    starts, durations = ([float(answer[index]) for answer in answers] for index in (2, 3))
+    # each starts when the one before ends: planned ahead, no gap
+    assert starts[2] - starts[1] == pytest.approx(durations[1], abs=1e-6)

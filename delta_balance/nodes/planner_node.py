@@ -214,7 +214,9 @@ class PlannerNode(Node):
                          Key.DURATION: request.duration, Key.MOVES: len(request.moves),
                          Key.ATTACH_TIME: start_ns / support.NANOSECONDS + request.attach_time,
                          Key.RELEASE_TIME: start_ns / support.NANOSECONDS + request.release_time,
-                         Key.PREDICTED_PEAK_FORCE: request.peak_shaking_force})
+                         Key.PREDICTED_PEAK_FORCE: request.peak_shaking_force,
+                         Key.RIGID_BUDGET: request.budget,
+                         Key.PREDICTED + Key.FRAME_FORCE: request.frame_force})
         residuals = [move.settling.residual for _, _, move in request.moves
                      if move.settling.residual is not None]
         if residuals:
