@@ -62,3 +62,30 @@ def positive_float(text):
 
 if __name__ == '__main__':
     sys.exit(main())
+
+
+def positive_int(text):
+    """Argparse type of a whole number > 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a whole number') from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'{text!r} must be > 0')
+    return value
+
+
+def add_cycle_arguments(parser):
+    """Add the options of a pick-and-place cycle, the standard cycle by default."""
+    from delta_balance.planning.cycle import ACROSS, BUDGET, LIFT, OBJECT_MASS
+
+    parser.add_argument('--pick', type=point, metavar='X,Y,Z',
+                        help=f'pick point, m (default: home - ({ACROSS / 2:g}, 0, 0))')
+    parser.add_argument('--place', type=point, metavar='X,Y,Z',
+                        help=f'place point, m (default: home + ({ACROSS / 2:g}, 0, 0))')
+    parser.add_argument('--lift', type=float, default=LIFT, metavar='M',
+                        help=f'height of the lift and of the set-down, m (default {LIFT:g})')
+    parser.add_argument('--object-mass', type=float, default=OBJECT_MASS, metavar='KG',
+                        help=f'mass carried from pick to place, kg (default {OBJECT_MASS:g})')
+    parser.add_argument('--max-shaking-force', type=positive_float, default=BUDGET,
+                        metavar='N', help=f'shaking-force budget, N (default {BUDGET:g})')

@@ -14,10 +14,10 @@ from dataclasses import replace
 import json
 import sys
 
-from delta_balance.cli import point, positive_float
+from delta_balance.cli import add_cycle_arguments, positive_float
 from delta_balance.model.description import load_robot
-from delta_balance.planning.cycle import (ACROSS, BUDGET, CLEARANCE, DWELL, LIFT, OBJECT_MASS,
-                                          plan_cycle, ROW_NOTES, rows, standard_cycle)
+from delta_balance.planning.cycle import (CLEARANCE, DWELL, plan_cycle, ROW_NOTES, rows,
+                                          standard_cycle)
 import numpy as np
 
 # (title, key, width, format) of each column; residuals and sim columns may be None
@@ -34,16 +34,7 @@ SIM_COLUMNS = (('sim cycle s', 'sim_cycle_time', 11, '.4f'),
 
 
 def add_arguments(parser):
-    parser.add_argument('--pick', type=point, metavar='X,Y,Z',
-                        help=f'pick point, m (default: home - ({ACROSS / 2:g}, 0, 0))')
-    parser.add_argument('--place', type=point, metavar='X,Y,Z',
-                        help=f'place point, m (default: home + ({ACROSS / 2:g}, 0, 0))')
-    parser.add_argument('--lift', type=float, default=LIFT, metavar='M',
-                        help=f'height of the lift and of the set-down, m (default {LIFT:g})')
-    parser.add_argument('--object-mass', type=float, default=OBJECT_MASS, metavar='KG',
-                        help=f'mass carried from pick to place, kg (default {OBJECT_MASS:g})')
-    parser.add_argument('--max-shaking-force', type=float, default=BUDGET, metavar='N',
-                        help=f'shaking-force budget, N (default {BUDGET:g})')
+    add_cycle_arguments(parser)
     parser.add_argument('--profiles', type=_names, default=None, metavar='A,B,...',
                         help=f'rows to plan (default all: {",".join(rows())})')
     parser.add_argument('--dwell', type=float, default=DWELL, metavar='S',

@@ -17,12 +17,11 @@ import time
 from delta_balance import protocol
 from delta_balance.cell import (CellError, CycleReport, MoveResult, paper_scenario,
                                 progress_line, results_table)
-from delta_balance.cli import point, positive_float
+from delta_balance.cli import add_cycle_arguments, positive_int
 from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
 from delta_balance.nodes.cycle_request import cycle_message
-from delta_balance.planning.cycle import (ACROSS, BUDGET, LIFT, OBJECT_MASS,
-                                          standard_cycle)
+from delta_balance.planning.cycle import standard_cycle
 from delta_balance.planning.planner import PROFILES
 from delta_balance.protocol import Event, Key, stamp_seconds, TRUE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -372,18 +371,9 @@ def main(argv=None):
     parser = argparse.ArgumentParser(
         prog='cell_controller', description=__doc__.strip().splitlines()[0],
         epilog='ROS arguments follow --ros-args, e.g. -r __ns:=/cell_a')
-    parser.add_argument('--cycles', type=int, metavar='N',
+    parser.add_argument('--cycles', type=positive_int, metavar='N',
                         help='run N pick and places instead of the paper scenario')
-    parser.add_argument('--pick', type=point, metavar='X,Y,Z',
-                        help=f'pick point, m (default: home - ({ACROSS / 2:g}, 0, 0))')
-    parser.add_argument('--place', type=point, metavar='X,Y,Z',
-                        help=f'place point, m (default: home + ({ACROSS / 2:g}, 0, 0))')
-    parser.add_argument('--lift', type=float, default=LIFT, metavar='M',
-                        help=f'lift above the pick and the place, m (default {LIFT:g})')
-    parser.add_argument('--object-mass', type=float, default=OBJECT_MASS, metavar='KG',
-                        help=f'mass carried from the pick to the place (default {OBJECT_MASS:g})')
-    parser.add_argument('--max-shaking-force', type=positive_float, default=BUDGET,
-                        metavar='N', help=f'shaking-force budget, N (default {BUDGET:g})')
+    add_cycle_arguments(parser)
     parser.add_argument('--profile', default='com_shaped', choices=PROFILES,
                         help='how the planner plans the cycles (default com_shaped)')
     args = parser.parse_args(remove_ros_args(argv)[1:])
