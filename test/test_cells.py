@@ -124,7 +124,9 @@ def test_the_readme_cycle_client_gets_three_cycles_queued_back_to_back(ros_env, 
                                             ros_env, tmp_path)
     assert returncode == 0, output
     answers = [line.split() for line in output.splitlines() if line.startswith('queued ')]
-    assert [answer[1] for answer in answers] == ['1', '2', '3'], output
+    # consecutive requests (the planner counts the transient refusals before them too)
+    first = int(answers[0][1])
+    assert [int(answer[1]) for answer in answers] == [first, first + 1, first + 2], output
     starts, durations = ([float(answer[index]) for answer in answers] for index in (2, 3))
     # each starts when the one before ends: planned ahead, no gap
     assert starts[2] - starts[1] == pytest.approx(durations[1], abs=1e-6)

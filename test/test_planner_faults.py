@@ -36,9 +36,12 @@ TIMEOUT = 60.0  # s for any one condition on a loaded 2-core machine
 STATE_TIMEOUT = 1.0  # s, the planner's state_timeout in config/planner_node.yaml
 FLOOD = 1000  # goals
 FLOOD_SECONDS = 1.0
-# The planner keeps nothing per goal but a count: a flood may grow its RSS only by what
-# Python's and DDS's allocators keep from the burst.  Keeping each goal's plan (18 arrays
-# of 128 x 3 floats, about 55 kB) or trajectory message would add 50 MB or more.
+AFTER_FLOOD = (0.1, -0.1, -0.95)  # m: a goal none of the flood's moves ends at
+# The planner keeps nothing per goal but a count, and the plans of the last 64 distinct
+# goals (a serialised trajectory and status keys, about 20 kB each; here two): a flood may
+# grow its RSS only by what Python's and DDS's allocators keep from the burst.  Keeping
+# each goal's plan (18 arrays of 128 x 3 floats, about 55 kB) or trajectory message would
+# add 50 MB or more.
 RSS_GROWTH_BOUND_KB = 8 * 1024
 
 
@@ -198,22 +201,31 @@ def test_a_goal_flood_is_refused_busy_one_move_at_a_time(cell):
         while time.monotonic() < due:
             probe.spinner.spin_once(timeout_sec=0.0)
     flood_seconds = time.monotonic() - started
-    after_goal = probe.plan(PAPER_MOVE.goal)  # the flood's statuses all come before it
+    after_goal = probe.plan(AFTER_FLOOD)  # the flood's statuses all come before it
     after = rss_kb(pid)
     assert nodes.processes['planner_node'].poll() is None
     flood = probe.planner[seen:probe.planner.index(after_goal)]
     planned = [status for status in flood if status['level'] == DiagnosticStatus.OK]
     busy = [status for status in flood if status['message'].startswith('refused: busy')]
     assert len(planned) + len(busy) == len(flood) and planned and busy
-    probe.finish(2 + len(planned) + 1)
+    # Of a flood of answers a KEEP_LAST 10 reader may miss some (DDS drops the oldest unread);
+    # of trajectories, one per move, none: count those.
+    # the last trajectory is the goal's after the flood, planned once the flood's were done
+    after_joints = inverse_kinematics(load_robot(), np.array(AFTER_FLOOD))
+    probe.spin_until(lambda: probe.trajectories and np.allclose(
+        probe.trajectories[-1].points[-1].positions, after_joints, atol=1e-9),
+        'the trajectory of the goal after the flood')
+    moves = len(probe.trajectories) - 2  # the flood's and the one after it
+    assert moves >= len(planned) + 1
+    probe.finish(2 + moves)
     sim = probe.sim[sim_seen:]
     accepted = [status for status in sim if status['message'] == 'accepted']
     rejected = [status for status in sim if status['message'] == 'rejected']
     # One move at a time: every trajectory published is accepted, none meets the sim busy.
-    assert len(accepted) == len(planned) + 1 and not rejected
-    assert len(probe.trajectories) == 2 + len(planned) + 1
+    assert len(accepted) == moves and not rejected
     print(f'flood of {FLOOD} goals in {flood_seconds:.2f} s: {len(flood)} answered, '
-          f'{len(planned)} planned, {len(busy)} busy; planner RSS {before} -> {after} kB')
+          f'{moves - 1} planned ({len(planned)} of their statuses seen), {len(busy)} busy; '
+          f'planner RSS {before} -> {after} kB')
     assert after - before < RSS_GROWTH_BOUND_KB
 
 
