@@ -224,11 +224,11 @@ class CycleReport:
         planned, measured = (values[1:] for values in self.periods)
         return float(np.max(np.abs(measured - planned) / planned)) if len(planned) else math.nan
 
-    def figure(self, key, values=None, worst=max):
-        """Worst ``key`` over the moves' metrics (or ``values``), NaN if none has it."""
+    def figure(self, key, values=None):
+        """Return the largest ``key`` of the moves' metrics (or ``values``), NaN if none has it."""
         numbers = [float(row[key]) for row in (self.moves if values is None else values)
                    if key in row]
-        return worst(numbers) if numbers else math.nan
+        return max(numbers) if numbers else math.nan
 
     def lines(self):
         """Return the cycle's figures, planned and measured, as the controller prints them."""

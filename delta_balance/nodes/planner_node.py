@@ -84,6 +84,7 @@ class PlannerNode(Node):
         self._in_flight_deadline = 0.0  # time.monotonic() after which it is given up on
         self._goal_count = 0
         self._plans = functools.lru_cache(maxsize=PLAN_CACHE)(self._plan)
+        self._requests = functools.lru_cache(maxsize=REQUEST_CACHE_SIZE)(self._plan_request)
         # A robot at rest comes back to the same joint positions: their platform position too.
         self._platform_at = functools.lru_cache(maxsize=PLAN_CACHE)(
             lambda alpha: tuple(forward_kinematics(self.robot, np.array(alpha))))
@@ -197,10 +198,10 @@ class PlannerNode(Node):
                                         'parameter max_shaking_force (N) > 0')
             self._follow_cycles()
             end_ns, start = self._cycle_end or (0, self._cycle_start())
-            request = self._plan_request(tuple(np.round(start, 12)), pick, place, lift,
-                                         object_mass, budget, profile, self._payload,
-                                         self._parameter('dwell'),
-                                         self._parameter('sample_rate'))
+            request = self._requests(tuple(np.round(start, 12)), pick, place, lift,
+                                     object_mass, budget, profile, self._payload,
+                                     self._parameter('dwell'),
+                                     self._parameter('sample_rate'))
         except DeltaBalanceError as error:
             self._refuse(f'cycle request {self._cycle_count}', error, values)
             return
@@ -224,7 +225,6 @@ class PlannerNode(Node):
         self._publish_status(DiagnosticStatus.OK, Event.QUEUED, values)
         self._publish_moves(request, start_ns, values)
 
-    @functools.lru_cache(maxsize=REQUEST_CACHE_SIZE)
     def _plan_request(self, start, *request):
         """Plan a pick and place; a cell repeats its requests, so the same one is reused."""
         return plan_pick_place(self.robot, start, *request)

@@ -14,6 +14,7 @@ budget, the largest that keeps the force on the frame within the budget (brentq)
 """
 
 from dataclasses import dataclass, fields, replace
+import functools
 import math
 
 from delta_balance.model.description import check_payload, RobotDescriptionError
@@ -140,7 +141,7 @@ class ArchMove:
     def peak_shaking_force(self):
         return max(plan.peak_shaking_force for plan in self.plans)
 
-    @property
+    @functools.cached_property
     def plan(self):
         """Return the arch as one Plan (see :func:`join_plans`)."""
         return join_plans(self.plans)
