@@ -33,6 +33,7 @@ from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 TIMEOUT = 60.0  # s for any one condition on a loaded 2-core machine
+RESTARTS = 4  # planner restarts, each after a move
 STATE_TIMEOUT = 1.0  # s, the planner's state_timeout in config/planner_node.yaml
 FLOOD = 1000  # goals
 FLOOD_SECONDS = 1.0
@@ -165,18 +166,24 @@ def test_a_restarted_planner_plans_with_the_latched_payload(cell):
     first = probe.plan(PAPER_MOVE.goal)
     assert first['payload'] == '4.0'
     probe.finish(1)
-    planner = nodes.processes.pop('planner_node')
-    planner.send_signal(signal.SIGTERM)
-    assert planner.wait(TIMEOUT) == 0
-    probe.spin_until(lambda: probe.goals.get_subscription_count() == 0, 'the planner to go')
-    nodes.start('planner_node')
-    probe.spin_until(lambda: probe.payload.get_subscription_count() == 2, 'the new planner')
-    assert probe.payload.wait_for_all_acked(Duration(seconds=TIMEOUT))
-    planned = probe.plan(PAPER_MOVE.start)
-    assert planned['payload'] == '4.0'
-    assert float(planned['predicted_peak_force']) == plan_move(
-        robot, values_of(planned['start']), PAPER_MOVE.start, PAPER_MOVE.duration,
-        4.0).peak_shaking_force
+    # rclpy's signal handler missed waking a planner's wait about once in 30 restarts (a
+    # planner that never stopped): each restart here is another try of that race.
+    for restart, goal in enumerate([PAPER_MOVE.start, PAPER_MOVE.goal] * (RESTARTS // 2)):
+        planner = nodes.processes.pop('planner_node')
+        planner.send_signal(signal.SIGTERM)
+        assert planner.wait(TIMEOUT) == 0
+        probe.spin_until(lambda: probe.goals.get_subscription_count() == 0,
+                         'the planner to go')
+        nodes.start('planner_node')
+        probe.spin_until(lambda: probe.payload.get_subscription_count() == 2,
+                         'the new planner')
+        assert probe.payload.wait_for_all_acked(Duration(seconds=TIMEOUT))
+        planned = probe.plan(goal)
+        assert planned['payload'] == '4.0'
+        assert float(planned['predicted_peak_force']) == plan_move(
+            robot, values_of(planned['start']), goal, PAPER_MOVE.duration,
+            4.0).peak_shaking_force
+        probe.finish(restart + 2)
 
 
 def rss_kb(pid):

@@ -30,6 +30,7 @@ LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
 STREAM = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 NANOSECONDS = 1_000_000_000
+SHUTDOWN_POLL = 0.1  # s: the longest an executor waits before it looks for a shutdown
 
 
 class ReadOnDemand(CallbackGroup):
@@ -115,10 +116,14 @@ def run_node(node_class, description, argv=None):
     the node, try_shutdown.  SIGTERM takes the same clean path as SIGINT through the
     handlers that ``rclpy.init`` installs (Jazzy: both signals); a Python-level handler
     would not run while the executor waits in C, so an idle node would never stop.
+
+    rclpy 7.1's handler shuts the context down but now and then fails to wake an executor
+    that is entering its wait (about 1 signal in 30 here): the wait is bounded by
+    SHUTDOWN_POLL, so the loop sees the shutdown then.
     """
     import rclpy
     from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.utilities import remove_ros_args
 
     argv = sys.argv if argv is None else argv
@@ -135,7 +140,10 @@ def run_node(node_class, description, argv=None):
     node = None
     try:
         node = node_class()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while executor.context.ok():
+            executor.spin_once(timeout_sec=SHUTDOWN_POLL)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterException as error:  # a bad start-up parameter: one line, status 2
