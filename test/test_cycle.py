@@ -8,9 +8,9 @@ from delta_balance import load_robot, plan_move, PlanningError, RobotDescription
 from delta_balance.model.description import config_directory
 from delta_balance.model.frame_response import modal_response
 from delta_balance.planning.arch import CornerPath, distance_to_polyline, make_arch
-from delta_balance.planning.cycle import (frame_force, frame_settling, no_settling, plan_arch,
-                                          plan_cycle, rows,
-                                          Settling)
+from delta_balance.planning.cycle import (BUDGET_TOLERANCE, frame_force, frame_settling,
+                                          no_settling, plan_arch, plan_cycle, rows, Settling,
+                                          within_frame_budget)
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.paper import PAPER_MOVE
 from delta_balance.planning.topp import time_optimal_plan
@@ -89,13 +89,41 @@ def test_the_blended_arch_keeps_clearance_heights_and_budget(robot, ends, cleara
     assert move.motion_time < segments.motion_time
 
 
+class Planned:
+    """What within_frame_budget reads of a plan: its budget and its frame's force."""
+
+    def __init__(self, budget, frame_force):
+        self.budget, self.frame_force = budget, frame_force
+
+
+@pytest.mark.parametrize('jump', [0.0, 10.0])
+def test_the_frame_budget_is_the_largest_budget_that_keeps_the_frame_within(jump):
+    # the frame's force 1.2 times the budget, jumping by ``jump`` N at a budget of 830 N
+    def plan_at(budget):
+        return Planned(budget, 1.2 * budget + (jump if budget >= 830.0 else 0.0))
+
+    planned = within_frame_budget(plan_at, FORCE)
+    if jump:  # the largest budget below the jump, to the search's tolerance
+        assert 830.0 * (1 - 2 * BUDGET_TOLERANCE) < planned.budget < 830.0
+    else:  # 1.2 b = F
+        assert planned.frame_force == pytest.approx(FORCE, rel=BUDGET_TOLERANCE)
+        assert planned.frame_force <= FORCE * (1 + BUDGET_TOLERANCE)
+
+
+def test_without_a_frame_or_within_it_the_budget_is_the_force():
+    assert within_frame_budget(lambda budget: Planned(budget, None), FORCE).budget == FORCE
+    assert within_frame_budget(lambda budget: Planned(budget, 0.9 * budget),
+                               FORCE).budget == FORCE
+
+
 def test_every_row_keeps_the_budget(cycles):
     assert set(cycles) >= {'platform_quintic', 'platform_bangbang', 'ruckig', 'com_bangbang',
                            'blended'}
     for row, cycle in cycles.items():
         assert cycle.peak_shaking_force <= FORCE * 1.005, row
-        # on the compliant frame too: every row needs a lower rigid-base budget for that
-        assert cycle.frame_force == pytest.approx(FORCE, rel=1e-3), row
+        # on the compliant frame too: every row needs a lower rigid-base budget for that.  Up to
+        # the budget, or a little below it where the frame's force jumps past it.
+        assert FORCE * 0.98 <= cycle.frame_force <= FORCE * (1 + BUDGET_TOLERANCE), row
         assert cycle.peak_shaking_force <= cycle.budget * (1 + 1e-6) < FORCE, row
 
 

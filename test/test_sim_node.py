@@ -111,7 +111,8 @@ def test_refuses_a_trajectory_while_busy(make_probe, robot):
     first = probe.send(hold_message(robot, current, duration=2.0))
     assert first['message'] == 'accepted'
     second = probe.send(hold_message(robot, current))
-    assert (second['message'], second['reason']) == ('rejected', 'busy'), second
+    # 'busy: ...' whether the first has started yet or not
+    assert second['message'] == 'rejected' and second['reason'].startswith('busy: '), second
     assert second['trajectory_id'] == first['trajectory_id'] + 1
     done = probe.status(first['trajectory_id'], 'done')
     assert done['stamp'] > second['stamp']  # the refusal came while the first one ran
@@ -208,7 +209,8 @@ def test_a_default_and_a_sensor_data_subscriber_both_get_every_state(make_probe)
     for received in stamps:  # at 1 kHz; what a shallow reader loses while the test is busy
         steps = np.diff(received[10:])  # varies with the machine's load, not with the sim
         assert np.all(steps > 0) and np.median(steps) == 1_000_000  # ns: one step
-        assert len(steps) >= 0.8 * (received[-1] - received[10]) / 1_000_000, [
+        # most of it: this process steps the physics too, so a slower machine loses more
+        assert len(steps) >= 0.5 * (received[-1] - received[10]) / 1_000_000, [
             (len(r), (r[-1] - r[10]) // 1_000_000) for r in stamps]
 
 

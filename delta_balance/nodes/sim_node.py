@@ -204,9 +204,10 @@ class SimNode(Node):
         # A step of slack: a trajectory starts at the first step at or after its stamp.
         step_ns = round(support.NANOSECONDS / self.rate)
         if last is not None and (last_end_ns is None or start_ns + step_ns <= last_end_ns):
-            reason = 'busy' if last_end_ns is None else (
-                f'busy: the trajectory before ends at {last_end_ns / support.NANOSECONDS:.4f} s'
-                f'; this one is stamped {start_ns / support.NANOSECONDS:.4f} s')
+            reason = 'busy: the trajectory before has not started yet' if last_end_ns is None \
+                else (f'busy: the trajectory before ends at '
+                      f'{last_end_ns / support.NANOSECONDS:.4f} s; this one is stamped '
+                      f'{start_ns / support.NANOSECONDS:.4f} s')
             self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
                                  trajectory_id=trajectory_id, reason=reason)
             return

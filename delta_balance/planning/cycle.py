@@ -310,9 +310,12 @@ def within_frame_budget(plan_at, max_shaking_force):
     ``plan_at`` returns (None without a frame) at most ``max_shaking_force`` too.
 
     The frame's force grows about as the budget does: the search starts one step below the
-    first excess in that ratio and ends in brentq, to BUDGET_TOLERANCE.
+    first excess in that ratio and ends in brentq, to BUDGET_TOLERANCE.  It can jump, where
+    a move's timing steps and the frame's ringing meets the next move in another phase:
+    brentq then ends at the jump, and the largest budget tried below it is the answer.
     """
     planned = {}
+    tolerance = max_shaking_force * BUDGET_TOLERANCE
 
     def excess(budget):
         if budget not in planned:
@@ -321,14 +324,13 @@ def within_frame_budget(plan_at, max_shaking_force):
         return 0.0 if peak is None else peak - max_shaking_force
 
     high = max_shaking_force
-    if excess(high) <= max_shaking_force * BUDGET_TOLERANCE:
+    if excess(high) <= tolerance:
         return planned[high]
     low = high
     while excess(low) > 0.0:
         low, high = low * max_shaking_force / (excess(low) + max_shaking_force), low
-    budget = brentq(excess, low, high, xtol=BUDGET_TOLERANCE * low)
-    return planned[budget] if excess(budget) <= max_shaking_force * BUDGET_TOLERANCE \
-        else planned[low]
+    brentq(excess, low, high, xtol=BUDGET_TOLERANCE * low)
+    return planned[max(budget for budget in planned if excess(budget) <= tolerance)]
 
 
 def plan_cycle(robot, pick, place, lift, object_mass, max_shaking_force, row='com_bangbang',
