@@ -80,12 +80,13 @@ def test_a_hundred_cycles_run_without_gaps_every_move_measured(cell, robot):
     assert all(move[Key.INTERRUPTED] == 'false' and int(move[Key.SAMPLES]) > 100
                for move in report.moves)
     assert report.figure(Key.PEAK_FORCE) <= 1.005 * BUDGET
-    # the steady cycle as planned, within 3 %
-    assert report.measured_cycle_time == pytest.approx(report.planned_cycle_time, rel=0.03)
+    # every steady cycle as planned, within 3 %, and so their mean (the report says why not)
     planned_periods, measured_periods = report.periods
-    assert report.worst_cycle_time_error <= 0.03, [
+    assert report.worst_cycle_time_error <= 0.03, (report.lines(), [
         (index, planned, measured) for index, (planned, measured)
-        in enumerate(zip(planned_periods, measured_periods)) if measured > 1.03 * planned]
+        in enumerate(zip(planned_periods, measured_periods)) if measured > 1.03 * planned])
+    assert report.measured_cycle_time == pytest.approx(report.planned_cycle_time, rel=0.03), \
+        report.lines()
     # the object: taken at each planned attach, let go at each planned release, carried by
     # every move to a place and by no move to a pick
     planned = [change for request in report.requests
