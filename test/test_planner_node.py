@@ -15,9 +15,12 @@ from delta_balance import protocol
 from delta_balance.model.kinematics import forward_kinematics, inverse_kinematics
 from delta_balance.model.mass_model import centre_of_mass, PointMasses
 from delta_balance.nodes import support
+from delta_balance.nodes.cycle_request import cycle_message
 from delta_balance.nodes.planner_node import PlannerNode
+from delta_balance.planning.cycle import BUDGET, LIFT, OBJECT_MASS, standard_cycle
 from delta_balance.planning.paper import PAPER_MOVE, summary
 from delta_balance.planning.planner import LimitError
+from delta_balance.protocol import stamp_seconds
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -27,7 +30,7 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
@@ -455,3 +458,61 @@ def test_a_wrong_parameter_is_refused_with_its_reason_and_the_old_value_kept(cel
     planned = cell.send_goal(PAPER_MOVE.goal)
     assert planned['level'] == DiagnosticStatus.OK
     assert (planned['profile'], planned['duration']) == ('com_bangbang', '0.1264')
+
+
+def test_cycles_chain_to_the_queued_ones_until_the_sim_says_they_are_done(cell, robot):
+    """
+    A sim behind the wall clock (a loaded machine) runs the queued moves after their end.
+
+    A request that comes then is still chained to them, by the sim's clock; once the sim
+    says the last queued move is done, the next request starts a new chain.
+    """
+    cell.answer = False
+    cycles = cell.create_publisher(MultiDOFJointState, protocol.CYCLE, support.RELIABLE)
+    cell.start_planner(profile='com_bangbang', max_shaking_force=BUDGET)
+    cell.spin_until(lambda: cycles.get_subscription_count() > 0, 'the cycle reader')
+    pick, place = standard_cycle(robot)
+
+    def request():
+        seen = len(cell.statuses)
+        cycles.publish(cycle_message(pick, place, LIFT, OBJECT_MASS))
+
+        def answer():  # after the planned moves' statuses of the request before, if any
+            return next((status for array in cell.statuses[seen:] for status in array.status
+                         if status.message != 'planned'), None)
+        cell.spin_until(lambda: answer() is not None, 'the answer to the request')
+        status = answer()
+        assert status.message == 'queued', status.message
+        values = {pair.key: pair.value for pair in status.values}
+        moves = int(values['moves'])
+        cell.spin_until(lambda: len(cell.trajectories) >= sent + moves, 'its moves')
+        return float(values['start_time']), float(values['duration']), moves
+
+    def accept(trajectories):
+        for trajectory in trajectories:  # what the sim says of each move it queues
+            cell.sim_status.publish(DiagnosticArray(status=[DiagnosticStatus(
+                message='accepted', values=[
+                    KeyValue(key='trajectory_id', value=str(cell.trajectories.index(
+                        trajectory) + 1)),
+                    KeyValue(key='start_time', value=repr(stamp_seconds(
+                        trajectory.header.stamp)))])]))
+        assert cell.sim_status.wait_for_all_acked(Duration(seconds=TIMEOUT))
+
+    sent = 0
+    first_start, first_duration, moves = request()
+    accept(cell.trajectories[sent:])
+    sent += moves
+    # the planned end passes by this node's clock; the sim has not said done
+    cell.spin_until(lambda: time.time() > first_start + first_duration + 0.1,
+                    'the first request to end by the clock')
+    second_start, second_duration, moves = request()
+    assert second_start == pytest.approx(first_start + first_duration, abs=1e-6)
+    accept(cell.trajectories[sent:])
+    sent += moves
+    cell.sim_status.publish(DiagnosticArray(status=[DiagnosticStatus(
+        message='done', values=[KeyValue(key='trajectory_id', value=str(sent))])]))
+    assert cell.sim_status.wait_for_all_acked(Duration(seconds=TIMEOUT))
+    asked = time.time()
+    third_start, _, _ = request()
+    assert third_start > asked  # a new chain, from now: not at the second one's end
+    assert abs(third_start - (second_start + second_duration)) > 1e-3

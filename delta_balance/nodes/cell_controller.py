@@ -47,6 +47,9 @@ SUBSCRIBERS = ((PLANNER, protocol.GOAL), (PLANNER, protocol.PAYLOAD_MASS),
 READY_TIMEOUT = 60.0  # s for the three nodes to start and discover each other
 STEP_TIMEOUT = 20.0  # s for each answer during a move
 HOMING_ANSWER_TIMEOUT = 2.0  # s for the sim's and the monitor's answers to a homing attempt
+# s between two tries of a transiently refused goal or request: a few tries while the chain
+# starts, not a flood that depth-10 readers (the monitor's bag) cannot keep up with.
+RETRY_PERIOD = 0.05
 REQUESTS_AHEAD = 3  # cycle requests out before the earliest is done: planning never waits
 
 
@@ -144,6 +147,7 @@ class CellController(Node):
                 if time.monotonic() > deadline:
                     raise
                 self.get_logger().info(f'{error}; sending the homing goal again')
+                self._pause(RETRY_PERIOD)
 
     def _send_settings(self, move, timeout):
         """Send the payload, then the planner's parameters, where they change."""
@@ -264,6 +268,7 @@ class CellController(Node):
                 return log.answers[answered]
             if time.monotonic() > deadline:
                 raise CellError(f'cycle request: {log.transient[-1]["message"]}')
+            self._pause(RETRY_PERIOD)
 
     def set_planner_parameters(self, timeout=STEP_TIMEOUT, **values):
         """Set those of the planner's parameters that differ from what was last set."""
@@ -278,6 +283,11 @@ class CellController(Node):
             if not result.successful:
                 raise CellError(f'{PLANNER} refused {name} = {value!r}: {result.reason}')
             self._sent[name] = value
+
+    def _pause(self, seconds):
+        """Spin for ``seconds``: what comes meanwhile is received."""
+        resume = time.monotonic() + seconds
+        self.spin_until(lambda: time.monotonic() >= resume, 'the next try', 2 * seconds + 1.0)
 
     def spin_until(self, condition, what, timeout):
         """Spin until ``condition()`` is truthy and return it, or raise :class:`Unheard`."""

@@ -31,14 +31,16 @@ from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-# s past a move's end before a sim that never answered it is given up on: long enough
-# for a sim that runs late on a loaded machine, short enough after a sim restart.
+# s past a move's end (by this node's clock) before a sim that never said it done is given
+# up on: long enough for a sim that runs late on a loaded machine, short enough after a sim
+# restart.
 IN_FLIGHT_GRACE = 5.0
 # s from planning a cycle request to its first move's stamp, at the earliest: time for the
 # trajectory to reach the sim, so that the stamp holds.
 CYCLE_LEAD = 0.1
 REQUEST_CACHE_SIZE = 32  # pick and places planned before, whose plans are kept
 SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is there
+STAMP_TOLERANCE_NS = 1000  # a stamp read back from a status's text, to this many ns
 # Planned goals kept with their trajectory and status keys: a cell repeats its moves, and a
 # goal seen again (same start, goal, duration or budget, payload, profiles, rate) is not
 # planned again.
@@ -103,6 +105,8 @@ class PlannerNode(Node):
                                                       support.RELIABLE)
         self._cycle_count = 0
         self._cycle_end = None  # (stamp ns, platform position) where the queued cycles end
+        self._cycle_last_start_ns = None  # the stamp of the last queued move
+        self._cycle_last_id = None  # the sim's trajectory_id of it, once the sim accepted it
         self._last_cycle_end = None  # platform position where the last cycles ended
         self._joint_states = self.create_subscription(
             JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST,
@@ -131,19 +135,32 @@ class PlannerNode(Node):
         self._payload = message.data
 
     def _follow_sim(self, message):
-        """Free the next goal when the sim answers the move sent: done, or rejected."""
+        """
+        Free the next goal when the sim answers the move sent: done, or rejected.
+
+        The queued cycles end when the sim says their last move is done: a sim that runs
+        behind this node's clock (a loaded machine) still has them queued after their
+        planned end, and the next request is still chained to them.
+        """
         for status in message.status:
-            trajectory_id = next((pair.value for pair in status.values
-                                  if pair.key == Key.TRAJECTORY_ID), None)
+            values = {pair.key: pair.value for pair in status.values}
+            trajectory_id = values.get(Key.TRAJECTORY_ID)
             if status.message == Event.ACCEPTED and self._in_flight == '':
                 self._in_flight = trajectory_id
             elif status.message in (Event.DONE, Event.REJECTED) \
                     and self._in_flight in ('', trajectory_id):
                 self._in_flight = None
+            if status.message == Event.ACCEPTED and self._cycle_last_start_ns is not None \
+                    and Key.START_TIME in values and abs(
+                        float(values[Key.START_TIME]) * support.NANOSECONDS
+                        - self._cycle_last_start_ns) < STAMP_TOLERANCE_NS:
+                self._cycle_last_id = trajectory_id
+            elif status.message == Event.DONE and self._cycle_last_id is not None \
+                    and trajectory_id == self._cycle_last_id:
+                self._end_cycles()
             if status.message == Event.REJECTED and self._cycle_end is not None:
-                reason = next((pair.value for pair in status.values if pair.key == Key.REASON),
-                              '')
-                self._abort_cycles(f'the sim rejected trajectory {trajectory_id}: {reason}')
+                self._abort_cycles(f'the sim rejected trajectory {trajectory_id}: '
+                                   f'{values.get(Key.REASON, "")}')
 
     def _on_goal(self, message):
         self._goal_count += 1
@@ -205,11 +222,14 @@ class PlannerNode(Node):
         except DeltaBalanceError as error:
             self._refuse(f'cycle request {self._cycle_count}', error, values)
             return
-        # Without a gap if the planning kept up; the moves queued before run on regardless.
-        start_ns = max(end_ns, self.get_clock().now().nanoseconds
-                       + round(CYCLE_LEAD * support.NANOSECONDS))
+        # Chained to the queued moves, by the sim's clock: without a gap if the planning kept
+        # up (the sim starts a move stamped in its past at once).  A new chain starts soon.
+        start_ns = end_ns if self._cycle_end is not None else (
+            self.get_clock().now().nanoseconds + round(CYCLE_LEAD * support.NANOSECONDS))
         self._cycle_end = (start_ns + round(request.duration * support.NANOSECONDS),
                            request.to_place.plan.platform_positions[-1])
+        self._cycle_last_start_ns = start_ns + round(request.moves[-1][1] * support.NANOSECONDS)
+        self._cycle_last_id = None
         self._last_cycle_end = self._cycle_end[1]
         values.update(**{Key.START_TIME: start_ns / support.NANOSECONDS,
                          Key.DURATION: request.duration, Key.MOVES: len(request.moves),
@@ -266,13 +286,16 @@ class PlannerNode(Node):
         """Forget cycles that have ended, or whose chain broke (the sim rejected a move)."""
         for message, _ in support.take_all(self._sim_statuses):
             self._follow_sim(message)
-        if self._cycle_end is not None \
-                and self.get_clock().now().nanoseconds >= self._cycle_end[0]:
-            self._cycle_end = None
+        if self._cycle_end is not None and self.get_clock().now().nanoseconds \
+                >= self._cycle_end[0] + round(IN_FLIGHT_GRACE * support.NANOSECONDS):
+            self._end_cycles()  # the sim never said: it is gone, or restarted
+
+    def _end_cycles(self):
+        self._cycle_end = self._cycle_last_start_ns = self._cycle_last_id = None
 
     def _abort_cycles(self, reason):
         """Plan the next cycle request from the current state: the planned one is not reached."""
-        self._cycle_end = None
+        self._end_cycles()
         self.get_logger().error(f'cycles aborted: {reason}')
         self._publish_status(DiagnosticStatus.ERROR, Event.ABORTED, {Key.REASON: reason})
 
