@@ -266,6 +266,24 @@ def test_robot_description_carries_the_urdf_the_sim_builds(make_probe, robot):
     assert revolute == list(robot.joint_names)
 
 
+def test_the_next_move_of_a_chain_that_runs_late_is_queued_behind_it(make_probe, robot):
+    """
+    A move that reached the sim after its stamp starts late; the next, stamped at its end by
+    the plan, still queues behind it and starts when it ends.
+    """
+    probe = make_probe(real_time=True, rate=1000.0)
+    current = list(probe.joint_state.position)
+    late_ns = probe.sim.now_ns() - 100_000_000  # its stamp passed 0.1 s ago
+    first = probe.send(hold_message(robot, current, duration=0.2, stamp_ns=late_ns))
+    second = probe.send(hold_message(robot, current, duration=0.1,
+                                    stamp_ns=late_ns + 200_000_000))
+    assert first['message'] == 'accepted', first
+    assert (second['message'], second['queued']) == ('accepted', 'true'), second
+    done = probe.status(first['trajectory_id'], 'done')
+    executing = probe.status(second['trajectory_id'], 'executing')
+    assert 0 <= executing['stamp'] - done['stamp'] <= 1_000_000  # the step after, at most
+
+
 def test_a_trajectory_stamped_after_the_one_queued_is_queued_and_starts_at_its_stamp(
         make_probe, robot):
     """

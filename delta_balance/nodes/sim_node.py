@@ -55,17 +55,24 @@ class Execution:
     trajectory: SampledTrajectory
     start_ns: int  # simulated time, ns; None until the first step that sees it
     payload: float  # kg carried when it was accepted, then when it started
+    stamp_ns: int = None  # its header stamp, ns (None: start now)
     started: bool = False
     max_tracking_error: float = 0.0
     saturated: bool = False
     late_steps: int = 0
 
     @property
-    def end_ns(self):
-        """Return when it ends, simulated ns (None until its start is known)."""
-        if self.start_ns is None:
+    def chain_end_ns(self):
+        """
+        Return when it ends by its stamp (by its start if it has none), simulated ns.
+
+        A trajectory stamped at or after it is the next of the same chain, queued behind it
+        even if it runs late.  None while an unstamped one has not started.
+        """
+        origin = self.start_ns if self.stamp_ns is None else self.stamp_ns
+        if origin is None:
             return None
-        return self.start_ns + round(self.trajectory.duration * support.NANOSECONDS)
+        return origin + round(self.trajectory.duration * support.NANOSECONDS)
 
 
 PARAMETERS = (
@@ -198,7 +205,7 @@ class SimNode(Node):
             trajectory_id = self._trajectory_count
             last = self._queue[-1] if self._queue else self._execution
             positions = self._positions if last is None else last.trajectory.final_positions
-            last_end_ns = None if last is None else last.end_ns
+            last_end_ns = None if last is None else last.chain_end_ns
             payload = self._payload + self._object_mass
         start_ns = stamp_nanoseconds(message.header.stamp)
         # A step of slack: a trajectory starts at the first step at or after its stamp.
@@ -221,7 +228,8 @@ class SimNode(Node):
                                  trajectory_id=trajectory_id, reason=str(error))
             return
         execution = Execution(trajectory_id, trajectory,
-                              start_ns if start_ns > self.now_ns() else None, payload)
+                              start_ns if start_ns > self.now_ns() else None, payload,
+                              start_ns or None)
         with self._lock:
             if self._execution is None:
                 self._execution = execution
