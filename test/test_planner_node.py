@@ -20,7 +20,6 @@ from delta_balance.nodes.planner_node import PlannerNode
 from delta_balance.planning.cycle import BUDGET, LIFT, OBJECT_MASS, standard_cycle
 from delta_balance.planning.paper import PAPER_MOVE, summary
 from delta_balance.planning.planner import LimitError
-from delta_balance.protocol import stamp_seconds
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -460,18 +459,22 @@ def test_a_wrong_parameter_is_refused_with_its_reason_and_the_old_value_kept(cel
     assert (planned['profile'], planned['duration']) == ('com_bangbang', '0.1264')
 
 
-def test_cycles_chain_to_the_queued_ones_until_the_sim_says_they_are_done(cell, robot):
+def test_cycles_are_stamped_and_chained_by_the_sim_s_clock(cell, robot):
     """
-    A sim behind the wall clock (a loaded machine) runs the queued moves after their end.
+    A sim 10 s behind the wall clock (a loaded machine): its joint states say its time.
 
-    A request that comes then is still chained to them, by the sim's clock; once the sim
-    says the last queued move is done, the next request starts a new chain.
+    The first request starts 0.1 s after its planning by that clock, the next is chained to
+    it; once the sim's clock has passed their end, the next one starts a new chain.
     """
-    cell.answer = False
     cycles = cell.create_publisher(MultiDOFJointState, protocol.CYCLE, support.RELIABLE)
     cell.start_planner(profile='com_bangbang', max_shaking_force=BUDGET)
     cell.spin_until(lambda: cycles.get_subscription_count() > 0, 'the cycle reader')
     pick, place = standard_cycle(robot)
+
+    def set_sim_clock(seconds):
+        cell.state.header.stamp = support.time_message(round(seconds * support.NANOSECONDS))
+        sent = cell.states_sent  # a few states after: the planner has one of them
+        cell.spin_until(lambda: cell.states_sent > sent + 3, 'joint states at that time')
 
     def request():
         seen = len(cell.statuses)
@@ -484,35 +487,14 @@ def test_cycles_chain_to_the_queued_ones_until_the_sim_says_they_are_done(cell, 
         status = answer()
         assert status.message == 'queued', status.message
         values = {pair.key: pair.value for pair in status.values}
-        moves = int(values['moves'])
-        cell.spin_until(lambda: len(cell.trajectories) >= sent + moves, 'its moves')
-        return float(values['start_time']), float(values['duration']), moves
+        return float(values['start_time']), float(values['duration'])
 
-    def accept(trajectories):
-        for trajectory in trajectories:  # what the sim says of each move it queues
-            cell.sim_status.publish(DiagnosticArray(status=[DiagnosticStatus(
-                message='accepted', values=[
-                    KeyValue(key='trajectory_id', value=str(cell.trajectories.index(
-                        trajectory) + 1)),
-                    KeyValue(key='start_time', value=repr(stamp_seconds(
-                        trajectory.header.stamp)))])]))
-        assert cell.sim_status.wait_for_all_acked(Duration(seconds=TIMEOUT))
-
-    sent = 0
-    first_start, first_duration, moves = request()
-    accept(cell.trajectories[sent:])
-    sent += moves
-    # the planned end passes by this node's clock; the sim has not said done
-    cell.spin_until(lambda: time.time() > first_start + first_duration + 0.1,
-                    'the first request to end by the clock')
-    second_start, second_duration, moves = request()
+    sim_time = time.time() - 10.0
+    set_sim_clock(sim_time)
+    first_start, first_duration = request()
+    assert first_start == pytest.approx(sim_time + 0.1, abs=1e-6)  # CYCLE_LEAD after it
+    second_start, second_duration = request()
     assert second_start == pytest.approx(first_start + first_duration, abs=1e-6)
-    accept(cell.trajectories[sent:])
-    sent += moves
-    cell.sim_status.publish(DiagnosticArray(status=[DiagnosticStatus(
-        message='done', values=[KeyValue(key='trajectory_id', value=str(sent))])]))
-    assert cell.sim_status.wait_for_all_acked(Duration(seconds=TIMEOUT))
-    asked = time.time()
-    third_start, _, _ = request()
-    assert third_start > asked  # a new chain, from now: not at the second one's end
-    assert abs(third_start - (second_start + second_duration)) > 1e-3
+    set_sim_clock(second_start + second_duration + 0.01)  # the queued moves have run
+    third_start, _ = request()
+    assert third_start == pytest.approx(second_start + second_duration + 0.11, abs=1e-6)

@@ -268,15 +268,16 @@ def test_robot_description_carries_the_urdf_the_sim_builds(make_probe, robot):
 
 def test_the_next_move_of_a_chain_that_runs_late_is_queued_behind_it(make_probe, robot):
     """
-    A move that reached the sim after its stamp starts late; the next, stamped at its end by
-    the plan, still queues behind it and starts when it ends.
+    A move that reached the sim after its stamp starts late: the next one queues behind it.
+
+    The next one is stamped at the first one's end by the plan; it starts when that ends.
     """
     probe = make_probe(real_time=True, rate=1000.0)
     current = list(probe.joint_state.position)
     late_ns = probe.sim.now_ns() - 100_000_000  # its stamp passed 0.1 s ago
     first = probe.send(hold_message(robot, current, duration=0.2, stamp_ns=late_ns))
     second = probe.send(hold_message(robot, current, duration=0.1,
-                                    stamp_ns=late_ns + 200_000_000))
+                                     stamp_ns=late_ns + 200_000_000))
     assert first['message'] == 'accepted', first
     assert (second['message'], second['queued']) == ('accepted', 'true'), second
     done = probe.status(first['trajectory_id'], 'done')

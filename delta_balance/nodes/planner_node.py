@@ -31,16 +31,14 @@ from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-# s past a move's end (by this node's clock) before a sim that never said it done is given
-# up on: long enough for a sim that runs late on a loaded machine, short enough after a sim
-# restart.
+# s past a move's end before a sim that never answered it is given up on: long enough
+# for a sim that runs late on a loaded machine, short enough after a sim restart.
 IN_FLIGHT_GRACE = 5.0
 # s from planning a cycle request to its first move's stamp, at the earliest: time for the
 # trajectory to reach the sim, so that the stamp holds.
 CYCLE_LEAD = 0.1
 REQUEST_CACHE_SIZE = 32  # pick and places planned before, whose plans are kept
 SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is there
-STAMP_TOLERANCE_NS = 1000  # a stamp read back from a status's text, to this many ns
 # Planned goals kept with their trajectory and status keys: a cell repeats its moves, and a
 # goal seen again (same start, goal, duration or budget, payload, profiles, rate) is not
 # planned again.
@@ -105,8 +103,6 @@ class PlannerNode(Node):
                                                       support.RELIABLE)
         self._cycle_count = 0
         self._cycle_end = None  # (stamp ns, platform position) where the queued cycles end
-        self._cycle_last_start_ns = None  # the stamp of the last queued move
-        self._cycle_last_id = None  # the sim's trajectory_id of it, once the sim accepted it
         self._last_cycle_end = None  # platform position where the last cycles ended
         self._joint_states = self.create_subscription(
             JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST,
@@ -136,13 +132,7 @@ class PlannerNode(Node):
         self._payload = message.data
 
     def _follow_sim(self, message):
-        """
-        Free the next goal when the sim answers the move sent: done, or rejected.
-
-        The queued cycles end when the sim says their last move is done: a sim that runs
-        behind this node's clock (a loaded machine) still has them queued after their
-        planned end, and the next request is still chained to them.
-        """
+        """Free the next goal when the sim answers the move sent: done, or rejected."""
         for status in message.status:
             values = {pair.key: pair.value for pair in status.values}
             trajectory_id = values.get(Key.TRAJECTORY_ID)
@@ -151,14 +141,6 @@ class PlannerNode(Node):
             elif status.message in (Event.DONE, Event.REJECTED) \
                     and self._in_flight in ('', trajectory_id):
                 self._in_flight = None
-            if status.message == Event.ACCEPTED and self._cycle_last_start_ns is not None \
-                    and Key.START_TIME in values and abs(
-                        float(values[Key.START_TIME]) * support.NANOSECONDS
-                        - self._cycle_last_start_ns) < STAMP_TOLERANCE_NS:
-                self._cycle_last_id = trajectory_id
-            elif status.message == Event.DONE and self._cycle_last_id is not None \
-                    and trajectory_id == self._cycle_last_id:
-                self._end_cycles()
             if status.message == Event.REJECTED and self._cycle_end is not None:
                 self._abort_cycles(f'the sim rejected trajectory {trajectory_id}: '
                                    f'{values.get(Key.REASON, "")}')
@@ -223,14 +205,13 @@ class PlannerNode(Node):
         except DeltaBalanceError as error:
             self._refuse(f'cycle request {self._cycle_count}', error, values)
             return
-        # Chained to the queued moves, by the sim's clock: without a gap if the planning kept
-        # up (the sim starts a move stamped in its past at once).  A new chain starts soon.
-        start_ns = end_ns if self._cycle_end is not None else (
-            self.get_clock().now().nanoseconds + round(CYCLE_LEAD * support.NANOSECONDS))
+        # Without a gap if the planning kept up; the moves queued before run on regardless.
+        # By the sim's clock, which runs behind the wall clock on a loaded machine.
+        self._follow_cycles()  # planning may have taken a while
+        end_ns = self._cycle_end[0] if self._cycle_end is not None else 0
+        start_ns = max(end_ns, self._sim_now_ns() + round(CYCLE_LEAD * support.NANOSECONDS))
         self._cycle_end = (start_ns + round(request.duration * support.NANOSECONDS),
                            request.to_place.plan.platform_positions[-1])
-        self._cycle_last_start_ns = start_ns + round(request.moves[-1][1] * support.NANOSECONDS)
-        self._cycle_last_id = None
         self._last_cycle_end = self._cycle_end[1]
         values.update(**{Key.START_TIME: start_ns / support.NANOSECONDS,
                          Key.DURATION: request.duration, Key.MOVES: len(request.moves),
@@ -287,23 +268,30 @@ class PlannerNode(Node):
         """Forget cycles that have ended, or whose chain broke (the sim rejected a move)."""
         for message, _ in support.take_all(self._sim_statuses):
             self._follow_sim(message)
-        if self._cycle_end is not None and self.get_clock().now().nanoseconds \
-                >= self._cycle_end[0] + round(IN_FLIGHT_GRACE * support.NANOSECONDS):
-            self._end_cycles()  # the sim never said: it is gone, or restarted
+        if self._cycle_end is not None and self._sim_now_ns() >= self._cycle_end[0]:
+            self._cycle_end = None
 
-    def _end_cycles(self):
-        self._cycle_end = self._cycle_last_start_ns = self._cycle_last_id = None
+    def _sim_now_ns(self):
+        """
+        Return the sim's time: the stamp of its latest joint state (this node's if it has none).
+
+        A sim that runs behind the wall clock (a loaded machine) runs its queued moves after
+        their planned end by the wall clock: by its own clock they end at their stamps.
+        """
+        self._read_joint_states()
+        stamp = 0 if self._joint_state is None \
+            else support.stamp_nanoseconds(self._joint_state.header.stamp)
+        return stamp or self.get_clock().now().nanoseconds
 
     def _abort_cycles(self, reason):
         """Plan the next cycle request from the current state: the planned one is not reached."""
-        self._end_cycles()
+        self._cycle_end = None
         self.get_logger().error(f'cycles aborted: {reason}')
         self._publish_status(DiagnosticStatus.ERROR, Event.ABORTED, {Key.REASON: reason})
 
     def _start(self):
         """Platform position of the latest joint state, if it is current (NotReady if not)."""
-        for message, info in support.take_all(self._joint_states):
-            self._joint_state, self._joint_state_ns = message, info['received_timestamp']
+        self._read_joint_states()
         timeout = self._parameter('state_timeout')
         if self._joint_state is None:
             raise NotReady(f'no current joint state: none received yet on '
@@ -318,6 +306,10 @@ class PlannerNode(Node):
             raise DeltaBalanceError(f'the latest joint state has no {missing[0]!r}')
         return self._platform_at(tuple(self._joint_state.position[names.index(name)]
                                        for name in self.robot.joint_names))
+
+    def _read_joint_states(self):
+        for message, info in support.take_all(self._joint_states):
+            self._joint_state, self._joint_state_ns = message, info['received_timestamp']
 
     def _check_ready(self):
         """Refuse a goal whose trajectory would be lost, or would meet a move in flight."""

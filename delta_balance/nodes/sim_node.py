@@ -178,7 +178,7 @@ class SimNode(Node):
 
     def _on_object_schedule(self, message):
         """Take the object's mass changes (kg from a stamp on); refuse a bad schedule whole."""
-        start_ns = stamp_nanoseconds(message.header.stamp)
+        start_ns = support.stamp_nanoseconds(message.header.stamp)
         try:
             if list(message.joint_names) != [protocol.OBJECT_JOINT]:
                 raise TrajectoryError(f'an object schedule has the one joint name '
@@ -189,7 +189,7 @@ class SimNode(Node):
                 mass = point.positions[0] if len(point.positions) == 1 else None
                 check_payload(self.robot, mass)
                 check_payload(self.robot, self._payload + mass)
-                changes.append((start_ns + stamp_nanoseconds(point.time_from_start), mass))
+                changes.append((start_ns + support.stamp_nanoseconds(point.time_from_start), mass))
         except (TrajectoryError, RobotDescriptionError) as error:
             self.get_logger().error(f'{protocol.OBJECT_SCHEDULE} refused: {error}')
             self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
@@ -207,7 +207,7 @@ class SimNode(Node):
             positions = self._positions if last is None else last.trajectory.final_positions
             last_end_ns = None if last is None else last.chain_end_ns
             payload = self._payload + self._object_mass
-        start_ns = stamp_nanoseconds(message.header.stamp)
+        start_ns = support.stamp_nanoseconds(message.header.stamp)
         # A step of slack: a trajectory starts at the first step at or after its stamp.
         step_ns = round(support.NANOSECONDS / self.rate)
         if last is not None and (last_end_ns is None or start_ns + step_ns <= last_end_ns):
@@ -370,11 +370,6 @@ class SimNode(Node):
     def _publish_status(self, level, message, **values):
         self._status.publish(support.status_array(support.time_message(self.now_ns()),
                                                   Source.SIM, level, message, values))
-
-
-def stamp_nanoseconds(stamp):
-    """Nanoseconds of a builtin_interfaces Time or Duration."""
-    return stamp.sec * support.NANOSECONDS + stamp.nanosec
 
 
 def trajectory_arrays(message):

@@ -98,6 +98,11 @@ def duration_message(nanoseconds):
     return Duration(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
 
 
+def stamp_nanoseconds(stamp):
+    """Nanoseconds of a builtin_interfaces Time or Duration."""
+    return stamp.sec * NANOSECONDS + stamp.nanosec
+
+
 def with_default_namespace(argv):
     """Command-line arguments that put a node in /delta unless they remap ``__ns``."""
     if any(argument.startswith('__ns:=') for argument in argv):
