@@ -6,6 +6,7 @@ the refusal (a new name, or an ERROR on monitor/status and in the log) and that 
 still measured afterwards.  The killed sim is the real executables, as processes.
 """
 
+import errno
 import math
 import os
 from pathlib import Path
@@ -107,21 +108,36 @@ def test_a_read_only_destination_is_an_error_and_moves_are_still_measured(
     stop_monitor(rig, monitor)
 
 
-class FullDiskWriter(rosbags.rosbag2.Writer):
+class FullDisk:
     """
-    A rosbags Writer whose bag file is /dev/full while :attr:`full`: a real ENOSPC.
+    A bag file on a disk that is full while :attr:`FullDiskWriter.full`: writes fail then.
 
-    Mounting a tiny tmpfs needs privileges CI may not have; /dev/full fails every write
-    with ENOSPC from the kernel for any user, through the same rosbags code paths.
+    Mounting a tiny tmpfs needs privileges CI may not have.  Every write raises ENOSPC
+    while the disk is full, as the kernel's does, through the same rosbags code paths;
+    once space is freed, writes go to the real file.  A bag opened on it and not yet
+    written to works after the space is freed, as on a real disk.
     """
+
+    def __init__(self, file):
+        self._file = file
+
+    def write(self, data):
+        if FullDiskWriter.full:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return self._file.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._file, name)
+
+
+class FullDiskWriter(rosbags.rosbag2.Writer):
+    """A rosbags Writer whose bag file is on a :class:`FullDisk`."""
 
     full = True
 
     def open(self):  # noqa: A003 (rosbags' name)
         super().open()
-        if self.full:
-            self.storage.bio.close()
-            self.storage.bio = open('/dev/full', 'wb')
+        self.storage.bio = FullDisk(self.storage.bio)
 
 
 @pytest.fixture
@@ -150,15 +166,19 @@ def test_a_full_disk_is_an_error_then_recording_resumes_in_a_new_bag(
     measure_a_move(rig, paper_plan)  # measured while nothing can be recorded
 
     FullDiskWriter.full = False  # space freed
-    ear.statuses.clear()
-    resumed = ear.wait_for('recording')
-    assert resumed['bag_path'] == f'{bag}_1' and int(resumed['unrecorded']) > 0, resumed
+    # Each attempt while the disk was full took a new name (bag_1, bag_2, ...): the monitor
+    # records to the one its latest status names, now that it can.
+    rig.spin_until(lambda: ear.statuses[-1]['message'] == 'recording', 'recording again')
     for _ in range(3):
         rig.goals.publish(PointStamped())
     assert rig.goals.wait_for_all_acked(Duration(seconds=TIMEOUT))
     rig.spin_until(lambda: monitor.received['/delta/goal'] == 3, 'the goals')
     stop_monitor(rig, monitor)
-    assert read_bag(f'{bag}_1', robot.joint_names).counts['/delta/goal'] == 3
+    resumed = next(status for status in reversed(ear.statuses)
+                   if status['message'] == 'recording')
+    assert resumed['bag_path'].startswith(f'{bag}_'), resumed
+    assert int(resumed['unrecorded']) > 0  # the move measured while nothing was recorded
+    assert read_bag(resumed['bag_path'], robot.joint_names).counts['/delta/goal'] == 3
 
 
 def seconds(stamp):
