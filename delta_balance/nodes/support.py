@@ -123,7 +123,7 @@ def run_node(node_class, description, argv=None):
     would not run while the executor waits in C, so an idle node would never stop.
 
     rclpy 7.1's handler shuts the context down but now and then fails to wake an executor
-    that is entering its wait (about 1 signal in 30 here): the wait is bounded by
+    that is entering its wait (see the README's node notes): the wait is bounded by
     SHUTDOWN_POLL, so the loop sees the shutdown then.
     """
     import rclpy
