@@ -8,9 +8,9 @@ from delta_balance import load_robot, plan_move, PlanningError, RobotDescription
 from delta_balance.model.description import config_directory
 from delta_balance.model.frame_response import modal_response
 from delta_balance.planning.arch import CornerPath, distance_to_polyline, make_arch
-from delta_balance.planning.cycle import (BUDGET_TOLERANCE, frame_force, frame_settling,
-                                          no_settling, plan_arch, plan_cycle, rows, Settling,
-                                          within_frame_budget)
+from delta_balance.planning.cycle import (BUDGET_TOLERANCE, frame_force, FRAME_MARGIN,
+                                          FRAME_ROWS, frame_settling, no_settling, plan_arch,
+                                          plan_cycle, rows, Settling, within_frame_budget)
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.paper import PAPER_MOVE
 from delta_balance.planning.topp import time_optimal_plan
@@ -120,6 +120,9 @@ def test_every_row_keeps_the_budget(cycles):
     assert set(cycles) >= {'platform_quintic', 'platform_bangbang', 'ruckig', 'com_bangbang',
                            'blended'}
     for row, cycle in cycles.items():
+        if row in FRAME_ROWS:  # planned to the budget on the frame itself
+            assert FORCE * 0.98 <= cycle.frame_force <= FORCE * (1 + FRAME_MARGIN), row
+            continue
         assert cycle.peak_shaking_force <= FORCE * 1.005, row
         # on the compliant frame too: every row needs a lower rigid-base budget for that.  Up to
         # the budget, or a little below it where the frame's force jumps past it.

@@ -19,6 +19,14 @@ _BOTH_SIGNS = np.array([1.0, -1.0])[:, None, None]
 
 
 @dataclass(frozen=True)
+class FrameState:
+    """Displacement (m) and velocity (m/s) of each of K modes at one instant, (K,) each."""
+
+    displacements: np.ndarray
+    velocities: np.ndarray
+
+
+@dataclass(frozen=True)
 class FrameResponse:
     """Displacements (m) and velocities (m/s) of K modes at the N sample times ``t``, (N, K)."""
 
@@ -36,17 +44,45 @@ class FrameResponse:
         """Velocity of each mode at t[-1], (K,)."""
         return self.velocities[-1]
 
+    @property
+    def end_state(self):
+        """Return the FrameState at t[-1]."""
+        return FrameState(self.displacements[-1], self.velocities[-1])
 
-def modal_response(frame, t, force):
-    """Response of every mode of ``frame`` to ``force`` (N, 3) N at times ``t`` (N,) s."""
+
+def modal_response(frame, t, force, initial=None):
+    """
+    Response of every mode of ``frame`` to ``force`` (N, 3) N at times ``t`` (N,) s.
+
+    The modes start at rest at t[0], or in the FrameState ``initial``: its free vibration adds.
+    """
     t, force = _series(t, force)
     omega, damping, mass, directions = _mode_arrays(frame)
     displacements, velocities = oscillator_response(t, force @ directions.T / mass, omega,
                                                     damping)
+    if initial is not None:
+        free = free_response(frame, t, initial)
+        displacements, velocities = (displacements + free.displacements,
+                                     velocities + free.velocities)
     return FrameResponse(t, displacements, velocities)
 
 
-def frame_reaction(frame, t, force, riding_mass):
+def free_response(frame, t, state):
+    """
+    Return the free vibration of the modes from the FrameState ``state`` at t[0], at ``t``.
+
+    In closed form: q = x' - conj(lambda) x evolves as q(t) = e^(lambda (t - t[0])) q(t[0]).
+    """
+    t = np.asarray(t, dtype=float)
+    omega, damping, _, _ = _mode_arrays(frame)
+    lam = _eigenvalue(omega, damping)
+    start = (np.asarray(state.velocities, dtype=float)
+             - lam.conjugate() * np.asarray(state.displacements, dtype=float))
+    displacements, velocities = _states(np.exp(lam * (t - t[0])[:, None]) * start, lam)
+    return FrameResponse(t, displacements, velocities)
+
+
+def frame_reaction(frame, t, force, riding_mass, initial=None):
     r"""
     Return the force (N, 3) N that the robot puts on its compliant ``frame`` at times ``t``.
 
@@ -54,14 +90,35 @@ def frame_reaction(frame, t, force, riding_mass):
     modes (their modal masses include what rides on them).  The robot's ``riding_mass`` M
     (kg, scalar or (N,)), the mass that the shaking force accelerates, rides on the base,
     which accelerates by a = sum_k d_k x_k'' with x_k'' = F . d_k / m_k - 2 zeta_k w_k x_k'
-    - w_k^2 x_k: to move with it the robot pushes on the base by M a less, F - M a.
+    - w_k^2 x_k: to move with it the robot pushes on the base by M a less, F - M a.  The
+    modes start at rest, or in the FrameState ``initial`` (the ringing of what came before).
     """
-    response = modal_response(frame, t, force)
+    response = modal_response(frame, t, force, initial)
     omega, damping, mass, directions = _mode_arrays(frame)
     accelerations = (np.asarray(force, dtype=float) @ directions.T / mass
                      - 2.0 * damping * omega * response.velocities
                      - omega ** 2 * response.displacements)
     return force - np.asarray(riding_mass, dtype=float)[..., None] * (accelerations @ directions)
+
+
+def frame_reaction_basis(frame, t, forces, riding_mass):
+    """
+    :func:`frame_reaction` of each of V shaking-force series ``forces`` (N, 3, V): (N, 3, V).
+
+    The frame's response is linear in the force, so this is the matrix that takes the
+    weights of V basis series to the force on the frame.  ``riding_mass`` M (kg) is a scalar.
+    """
+    t, forces = np.asarray(t, dtype=float), np.asarray(forces, dtype=float)
+    omega, damping, mass, directions = _mode_arrays(frame)
+    count, basis = len(t), forces.shape[2]
+    loads = np.swapaxes(directions @ forces, 1, 2) / mass  # (N, V, K): V columns a mode
+    loads = np.ascontiguousarray(np.swapaxes(loads, 1, 2))
+    column_omega, column_damping = np.repeat(omega, basis), np.repeat(damping, basis)
+    displacements, velocities = oscillator_response(t, loads.reshape(count, -1), column_omega,
+                                                    column_damping)
+    accelerations = (loads.reshape(count, -1) - 2.0 * column_damping * column_omega * velocities
+                     - column_omega ** 2 * displacements).reshape(loads.shape)
+    return forces - float(riding_mass) * (directions.T @ accelerations)
 
 
 def oscillator_response(t, load, omega, damping):
@@ -194,15 +251,18 @@ def _eigenvalue(omega, damping):
 def _hold_steps(t, load, lam):
     """Return the FOH steps w_k and the factors e^(lambda h_k) of every interval, (N - 1, F)."""
     step = t[1:] - t[:-1]
-    if step.max() - step.min() <= _EVEN_STEPS * step[0]:  # evenly spaced: one step's phi
-        step = step[:1]
-    step = step[:, None]
+    # a few distinct steps (a plan's, or plans joined): each one's phi once
+    distinct, which = np.unique(np.round(step / step.max(), 12), return_inverse=True)
+    if distinct[-1] - distinct[0] <= _EVEN_STEPS:
+        distinct, which = distinct[:1], np.zeros(len(step), dtype=int)
+    step = (distinct * step.max())[:, None]
     z = lam * step
     expm1 = np.expm1(z)
     phi2 = (z * expm1 + z - expm1) / z ** 2
     load = load.astype(complex)  # one cast, not one per product
-    steps = load[1:] * (step * (expm1 / z - phi2)) + load[:-1] * (step * phi2)
-    return steps, np.broadcast_to(expm1 + 1.0, steps.shape)
+    steps = load[1:] * (step * (expm1 / z - phi2))[which] + load[:-1] * (step * phi2)[which]
+    return steps, (expm1 + 1.0)[which] if len(distinct) > 1 else np.broadcast_to(
+        expm1 + 1.0, steps.shape)
 
 
 def _propagate(t, steps, decay, decay_rate):

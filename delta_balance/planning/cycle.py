@@ -13,17 +13,18 @@ both.  Where the frame's force would pass it, every part is planned to a lower r
 budget, the largest that keeps the force on the frame within the budget (brentq).
 """
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 import functools
 import math
 
 from delta_balance.model.description import check_payload, RobotDescriptionError
 from delta_balance.model.dynamics import peak_magnitude
-from delta_balance.model.frame_response import frame_figures, frame_reaction
+from delta_balance.model.frame_response import frame_figures, frame_reaction, modal_response
 from delta_balance.planning.arch import CornerPath, make_arch
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
-from delta_balance.planning.planner import Plan, plan_move, PROFILES
+from delta_balance.planning.planner import join_plans, plan_move, PROFILES
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError
+from delta_balance.planning.shaped_arch import FRAME_MARGIN, MAX_TIGHTENINGS, shaped_arch
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
 from scipy.optimize import brentq
@@ -53,13 +54,22 @@ def _ruckig(jerk):
     return plan_arch
 
 
+def _shaped_arch(robot, arch, payload, force, rate, clearance, ringing=None):
+    return shaped_arch(robot, arch.segments, payload, force, rate, ringing)
+
+
 def _blended(robot, arch, payload, force, rate, clearance):
     return (time_optimal_plan(robot, CornerPath(arch.corners, clearance), payload, force, rate),)
 
 
-# Rows planned in segments by a planner profile; one not in planner.PROFILES (com_shaped
-# until it lands) is left out by rows().
-SEGMENT_PROFILES = ('platform_quintic', 'platform_bangbang', 'com_bangbang', 'com_shaped')
+# Rows planned in segments by a planner profile (a row whose profile is not in
+# planner.PROFILES is left out by rows()), and the profile each is named after.
+SEGMENT_PROFILES = {'platform_quintic': 'platform_quintic',
+                    'platform_bangbang': 'platform_bangbang', 'com_bangbang': 'com_bangbang',
+                    'com_shaped_segments': 'com_shaped'}
+# Rows that plan to the budget on the frame themselves (the others to a rigid-base budget,
+# searched so that the frame's force is within the budget: within_frame_budget).
+FRAME_ROWS = frozenset({'com_shaped'})
 # Every row that a cycle can be planned with, in the order of the tables.
 ROWS = {
     'platform_quintic': _segments('platform_quintic'),
@@ -67,7 +77,8 @@ ROWS = {
     'ruckig': _ruckig(math.inf),
     f'ruckig_jerk{JERK:g}': _ruckig(JERK),
     'com_bangbang': _segments('com_bangbang'),
-    'com_shaped': _segments('com_shaped'),
+    'com_shaped_segments': _segments('com_shaped'),
+    'com_shaped': _shaped_arch,
     'blended': _blended,
 }
 ROW_NOTES = {
@@ -76,7 +87,8 @@ ROW_NOTES = {
     'ruckig': 'platform straight, Ruckig, jerk unbounded, in segments',
     f'ruckig_jerk{JERK:g}': f'platform straight, Ruckig, jerk <= {JERK:g} m/s^3, in segments',
     'com_bangbang': 'CoM straight, bang-bang, in segments',
-    'com_shaped': 'CoM straight, frame-shaped law, in segments',
+    'com_shaped_segments': 'CoM straight, frame-shaped law per segment, rigid-base budget',
+    'com_shaped': 'CoM straight in segments, the arch shaped as one LP, budget on the frame',
     'blended': 'one smooth platform path, toppra least time',
 }
 
@@ -89,7 +101,7 @@ def standard_cycle(robot):
 
 def rows():
     """Return the rows available now, in table order (a segment row needs its profile)."""
-    return tuple(row for row in ROWS if row not in SEGMENT_PROFILES or row in PROFILES)
+    return tuple(row for row in ROWS if SEGMENT_PROFILES.get(row, PROFILES[0]) in PROFILES)
 
 
 @dataclass(frozen=True)
@@ -145,25 +157,6 @@ class ArchMove:
     def plan(self):
         """Return the arch as one Plan (see :func:`join_plans`)."""
         return join_plans(self.plans)
-
-
-def join_plans(plans):
-    """
-    Join rest-to-rest plans run back to back into one Plan, times from the first one's start.
-
-    Where two plans meet (at rest, at the same point), the later one's first sample stands
-    for the instant.
-    """
-    if len(plans) == 1:
-        return plans[0]
-    starts = np.cumsum([0.0] + [plan.duration for plan in plans[:-1]])
-    keep = [slice(0, -1)] * (len(plans) - 1) + [slice(None)]
-    joined = {field.name: np.concatenate([getattr(plan, field.name)[part]
-                                          for plan, part in zip(plans, keep)])
-              for field in fields(Plan) if isinstance(getattr(plans[0], field.name), np.ndarray)}
-    joined['t'] = np.concatenate([plan.t[part] + start
-                                  for plan, start, part in zip(plans, starts, keep)])
-    return replace(plans[0], duration=float(sum(plan.duration for plan in plans)), **joined)
 
 
 @dataclass(frozen=True)
@@ -263,24 +256,42 @@ class Cycle:
 
 
 def plan_arch(robot, arch, payload, max_shaking_force, row='com_bangbang', rate=1000.0,
-              clearance=CLEARANCE, settle=None):
-    """Plan one arch by ``row`` carrying ``payload`` kg; ``settle`` as in plan_cycle."""
+              clearance=CLEARANCE, settle=None, ringing=None):
+    """
+    Plan one arch by ``row`` carrying ``payload`` kg; ``settle`` as in plan_cycle.
+
+    A row of FRAME_ROWS counts the ``ringing`` (a FrameState) that the frame starts with in
+    the force on the frame; the other rows plan as from rest.
+    """
     if row not in rows():
         raise PlanningError(f'unknown cycle row {row!r}; known: {", ".join(rows())}')
     check_payload(robot, payload)
-    plans = ROWS[row](robot, arch, payload, max_shaking_force, rate, clearance)
+    extra = {'ringing': ringing} if row in FRAME_ROWS else {}
+    plans = ROWS[row](robot, arch, payload, max_shaking_force, rate, clearance, **extra)
     settle = frame_settling(robot) if settle is None else settle
     joined = join_plans(plans)
     return ArchMove(plans, float(payload), settle(joined.t, joined.shaking_force))
 
 
-def frame_force(frame, timed_plans, end):
+def frame_force(frame, timed_plans, end, ringing=None):
     """
-    Peak force (N) on ``frame`` of plans run from rest at their start times, until ``end`` s.
+    Peak force (N) on ``frame`` of plans run at their start times, until ``end`` s.
 
     Between the plans the robot is at rest: its force steps to 0 after each (over
-    LOAD_STEP) and the frame rings on.  ``timed_plans`` are (start s, Plan), in order.
+    LOAD_STEP) and the frame rings on.  ``timed_plans`` are (start s, Plan), in order; the
+    frame starts at rest at 0, or in the FrameState ``ringing``.
     """
+    return peak_magnitude(frame_reaction(frame, *_timeline(timed_plans, end), ringing))
+
+
+def ringing_after(frame, timed_plans, end, ringing=None):
+    """Return the FrameState of ``frame`` at ``end`` s after the plans of :func:`frame_force`."""
+    t, force, _ = _timeline(timed_plans, end)
+    return modal_response(frame, t, force, ringing).end_state
+
+
+def _timeline(timed_plans, end):
+    """Return the times t (N,), shaking force (N, 3) and moving mass (N,) of timed plans."""
     t, force, mass, clock = [], [], [], 0.0
     zero = np.zeros((2, 3))
     for start, plan in timed_plans:
@@ -298,22 +309,35 @@ def frame_force(frame, timed_plans, end):
         mass.append(mass[-1][:2])
     t = np.concatenate(t)
     keep = np.concatenate([[True], np.diff(t) > 0.0])  # where plans meet, the later sample
-    return peak_magnitude(frame_reaction(frame, t[keep], np.concatenate(force)[keep],
-                                         np.concatenate(mass)[keep]))
+    return t[keep], np.concatenate(force)[keep], np.concatenate(mass)[keep]
 
 
-def within_frame_budget(plan_at, max_shaking_force):
+def within_frame_budget(plan_at, max_shaking_force, on_frame=False):
     """
     Return ``plan_at(budget)`` at the largest budget whose frame force is within the budget.
 
     The budget is at most ``max_shaking_force`` (N), and the ``frame_force`` of what
-    ``plan_at`` returns (None without a frame) at most ``max_shaking_force`` too.
+    ``plan_at`` returns (None without a frame) at most ``max_shaking_force`` too.  A row that
+    plans ``on_frame`` (FRAME_ROWS) keeps the budget on the frame itself, each arch from
+    rest: only the ringing that one arch leaves into the next can add to it, and the budget
+    is cut by the excess, until the force is within the budget + FRAME_MARGIN.
 
     The frame's force grows about as the budget does: the search starts one step below the
     first excess in that ratio and ends in brentq, to BUDGET_TOLERANCE.  It can jump, where
     a move's timing steps and the frame's ringing meets the next move in another phase:
     brentq then ends at the jump, and the largest budget tried below it is the answer.
     """
+    if on_frame:
+        budget = max_shaking_force
+        for _ in range(MAX_TIGHTENINGS):
+            planned = plan_at(budget)
+            peak = planned.frame_force
+            if peak is None or peak <= max_shaking_force * (1.0 + FRAME_MARGIN):
+                return planned
+            budget *= max_shaking_force / peak
+        raise PlanningError(f'the force on the frame, {peak:.1f} N, stays above '
+                            f'max_shaking_force = {max_shaking_force:g} N after '
+                            f'{MAX_TIGHTENINGS} cuts of the budget')
     planned = {}
     tolerance = max_shaking_force * BUDGET_TOLERANCE
 
@@ -351,21 +375,34 @@ def plan_cycle(robot, pick, place, lift, object_mass, max_shaking_force, row='co
     options = {'row': row, 'rate': rate, 'clearance': clearance, 'settle': settle}
 
     def cycle_at(budget):
-        cycle = Cycle(row, float(dwell), force,
-                      plan_arch(robot, arch, object_mass, budget, **options),
-                      plan_arch(robot, arch.backwards(), 0.0, budget, **options),
-                      budget=budget)
+        carry = plan_arch(robot, arch, object_mass, budget, **options)
+        into_back = _ringing_into_next(robot.frame, carry, dwell)
+        back = plan_arch(robot, arch.backwards(), 0.0, budget, **options, ringing=into_back)
+        if row in FRAME_ROWS and robot.frame is not None:  # the ringing a cycle repeats with
+            carry = plan_arch(robot, arch, object_mass, budget, **options,
+                              ringing=_ringing_into_next(robot.frame, back, dwell, into_back))
+        cycle = Cycle(row, float(dwell), force, carry, back, budget=budget)
         if robot.frame is None:
             return cycle
         request = PickPlace(cycle.back, cycle.carry, cycle.dwell, object_mass)
-        return replace(cycle, frame_force=frame_force(robot.frame,
-                                                      *pick_place_timeline(request)))
+        # from the ringing that a frame row planned the way back with: its steady state
+        return replace(cycle, frame_force=frame_force(
+            robot.frame, *pick_place_timeline(request),
+            into_back if row in FRAME_ROWS else None))
 
-    cycle = within_frame_budget(cycle_at, force)
+    cycle = within_frame_budget(cycle_at, force, row in FRAME_ROWS)
     if start is not None and not np.allclose(start, arch.pick, rtol=0.0, atol=1e-9):
         cycle = replace(cycle, approach=plan_arch(robot, make_arch(robot, start, arch.pick, lift),
                                                   0.0, cycle.budget, **options))
     return cycle
+
+
+def _ringing_into_next(frame, move, dwell, ringing=None):
+    """Return the FrameState after ``move`` (an ArchMove), its settling and a dwell."""
+    if frame is None:
+        return None
+    return ringing_after(frame, [(0.0, move.plan)],
+                         move.motion_time + move.settling.time + dwell, ringing)
 
 
 @dataclass(frozen=True)
@@ -377,15 +414,21 @@ class PickPlace:
     pick) runs first and the frame settles; the gripper closes (``attach_time``) and dwells;
     ``to_place`` carries the object and the frame settles; the gripper opens
     (``release_time``) and dwells.  The next request starts at ``duration``, from the place.
-    Its budget holds on the frame when the cell makes it twice in a row from rest.
+    Its budget holds on the frame when the cell makes it twice in a row from rest, or, by a
+    row of FRAME_ROWS, once from the ``ringing`` (a FrameState) that the frame starts with.
     """
 
     to_pick: ArchMove
     to_place: ArchMove
     dwell: float
     object_mass: float
-    budget: float = None  # N, the rigid-base budget its moves were planned to
-    frame_force: float = None  # N, peak force on the frame, from rest, None without one
+    budget: float = None  # N, the budget its moves were planned to
+    frame_force: float = None  # N, peak force on the frame (see above), None without one
+    ringing: object = None  # the FrameState it starts with, None: at rest
+
+    def ringing_at_end(self, frame):
+        """Return the FrameState at ``duration``: what the next request starts with."""
+        return ringing_after(frame, *pick_place_timeline(self, 1), self.ringing)
 
     @property
     def attach_time(self):
@@ -425,14 +468,16 @@ def pick_place_timeline(request, repeats=2):
 
 def plan_pick_place(robot, start, pick, place, lift, object_mass, max_shaking_force,
                     row='com_bangbang', payload=0.0, dwell=DWELL, rate=1000.0,
-                    clearance=CLEARANCE, settle=None):
+                    clearance=CLEARANCE, settle=None, ringing=None):
     """
     Plan one pick and place from the platform position ``start`` (m) by ``row``.
 
     Both arches go over ``lift`` (m) under ``max_shaking_force`` (N); the robot carries
     ``payload`` kg throughout (its tool) and the object's ``object_mass`` kg on top of it
-    from the pick to the place.  Refuses (PlanningError, RobotDescriptionError) what
-    :func:`make_arch` and :func:`check_payload` refuse, for both arches and both masses.
+    from the pick to the place.  A row of FRAME_ROWS counts the ``ringing`` (a FrameState)
+    that the frame starts with, as the request before it left it (PickPlace.ringing_at_end).
+    Refuses (PlanningError, RobotDescriptionError) what :func:`make_arch` and
+    :func:`check_payload` refuse, for both arches and both masses.
     """
     arch = make_arch(robot, pick, place, lift)
     for name, mass in (('object_mass', object_mass), ('payload', payload),
@@ -450,15 +495,20 @@ def plan_pick_place(robot, start, pick, place, lift, object_mass, max_shaking_fo
     if not np.allclose(start, arch.pick, rtol=0.0, atol=1e-9):
         approach = make_arch(robot, start, arch.pick, lift)
 
+    on_frame = row in FRAME_ROWS and robot.frame is not None
+    ringing = ringing if on_frame else None
+
     def request_at(budget):
-        request = PickPlace(
-            None if approach is None else plan_arch(robot, approach, payload, budget,
-                                                    **options),
-            plan_arch(robot, arch, payload + object_mass, budget, **options), float(dwell),
-            float(object_mass), budget)
+        to_pick = None if approach is None else plan_arch(robot, approach, payload, budget,
+                                                          **options, ringing=ringing)
+        into_place = ringing if to_pick is None else _ringing_into_next(robot.frame, to_pick,
+                                                                        dwell, ringing)
+        request = PickPlace(to_pick, plan_arch(robot, arch, payload + object_mass, budget,
+                                               **options, ringing=into_place),
+                            float(dwell), float(object_mass), budget, ringing=ringing)
         if robot.frame is None:
             return request
-        return replace(request, frame_force=frame_force(robot.frame,
-                                                        *pick_place_timeline(request)))
+        return replace(request, frame_force=frame_force(
+            robot.frame, *pick_place_timeline(request, 1 if on_frame else 2), ringing))
 
-    return within_frame_budget(request_at, force)
+    return within_frame_budget(request_at, force, row in FRAME_ROWS)

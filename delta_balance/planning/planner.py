@@ -7,7 +7,7 @@ method, or 'platform', the usual way a Delta is commanded) and the time law of
 ``platform_quintic`` its baseline (method.md, "Planning a move").
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 import math
 
 from delta_balance.model.description import check_payload
@@ -241,12 +241,23 @@ def plan_platform_path(robot, t, positions, velocities, accelerations, payload=0
 
 def plan_unchecked(robot, start, goal, duration, payload, profile, rate, jerk_max=None):
     """Plan the move as plan_move does, without checking the robot's limits."""
-    path, law_name = parse_profile(profile)
+    _, law_name = parse_profile(profile)
     start, goal = as_point('start', start), as_point('goal', goal)
     check_payload(robot, payload)
+    law = time_law(robot, PointMasses.of(robot, payload), start, goal, duration, rate, law_name,
+                   jerk_max)
+    return plan_law(robot, start, goal, duration, payload, profile, law, rate)
+
+
+def plan_law(robot, start, goal, duration, payload, profile, law, rate):
+    """
+    Plan the straight move of ``profile``'s path from ``start`` to ``goal`` under ``law``.
+
+    ``law`` is any time law (time_laws' interface); the plan is not checked against limits.
+    """
+    path, _ = parse_profile(profile)
     t = sample_times(duration, rate)
     masses = PointMasses.of(robot, payload)
-    law = time_law(robot, masses, start, goal, duration, rate, law_name, jerk_max)
     sigma, sigma_rate, sigma_accel = law.evaluate(t / duration)
     if path == 'platform':
         motion, legs = _straight_platform(robot, start, goal, duration, sigma, sigma_rate,
@@ -266,6 +277,25 @@ def platform_motion(robot, positions, velocities, accelerations):
     return LinkMotion(positions, np.asarray(velocities, dtype=float),
                       np.asarray(accelerations, dtype=float), alpha, alpha_rate,
                       alpha_accel), legs
+
+
+def join_plans(plans):
+    """
+    Join rest-to-rest plans run back to back into one Plan, times from the first one's start.
+
+    Where two plans meet (at rest, at the same point), the later one's first sample stands
+    for the instant.
+    """
+    if len(plans) == 1:
+        return plans[0]
+    starts = np.cumsum([0.0] + [plan.duration for plan in plans[:-1]])
+    keep = [slice(0, -1)] * (len(plans) - 1) + [slice(None)]
+    joined = {field.name: np.concatenate([getattr(plan, field.name)[part]
+                                          for plan, part in zip(plans, keep)])
+              for field in fields(Plan) if isinstance(getattr(plans[0], field.name), np.ndarray)}
+    joined['t'] = np.concatenate([plan.t[part] + start
+                                  for plan, start, part in zip(plans, starts, keep)])
+    return replace(plans[0], duration=float(sum(plan.duration for plan in plans)), **joined)
 
 
 def _make_plan(robot, masses, profile, payload, t, motion, legs):

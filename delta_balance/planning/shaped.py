@@ -179,7 +179,8 @@ def band_amplitudes(t, frame_force, modes, frequency_uncertainty, count=CHECK_FR
     each band f (1 -+ u) is sampled at ``count`` frequencies.
     """
     frame_force = np.asarray(frame_force, dtype=float)
-    bands = np.array([_band(mode.frequency, frequency_uncertainty, count) for mode in modes])
+    bands = np.array([frequency_band(mode.frequency, frequency_uncertainty, count)
+                      for mode in modes])
     # einsum, not @: OpenBLAS's threaded complex product stalls next to HiGHS's worker thread
     amplitudes = np.array([
         np.abs(np.einsum('fn,n->f', residual_weights(t, band, mode.damping),
@@ -225,12 +226,17 @@ def _solve(move):
     optimum = _optimum(move)
     if optimum.accelerations is None:
         raise _impossible(move, optimum.bands)
-    nodes = _nodes(move)
-    slope = np.diff(optimum.accelerations) / np.diff(nodes)
-    sigma = PPoly(np.array([slope, optimum.accelerations[:-1]]), nodes).antiderivative(2)
-    sigma.c.flags.writeable = False  # shared by every caller of the cache
+    return piecewise_linear_law(_nodes(move), optimum.accelerations, optimum.peak,
+                                optimum.worst)
+
+
+def piecewise_linear_law(nodes, accelerations, lp_peak, band_residuals):
+    """Return the ShapedLaw whose sigma'' is ``accelerations`` at ``nodes``, linear between."""
+    slope = np.diff(accelerations) / np.diff(nodes)
+    sigma = PPoly(np.array([slope, accelerations[:-1]]), nodes).antiderivative(2)
+    sigma.c.flags.writeable = False  # shared by every caller of a cache
     sigma.x.flags.writeable = False
-    return ShapedLaw(sigma, optimum.peak, tuple(optimum.worst.tolist()))
+    return ShapedLaw(sigma, float(lp_peak), tuple(np.asarray(band_residuals).tolist()))
 
 
 def _optimum(move):
@@ -241,10 +247,10 @@ def _optimum(move):
     and min p into max q = sigma_b(1).  A band whose fine-grid residual breaks the tolerance
     gets the frequencies of its broken local maxima added, and the LP is solved again.
     """
-    bands = [_band(mode.frequency, move.uncertainty, _band_count(mode, move))
+    bands = [frequency_band(mode.frequency, move.uncertainty, _band_count(mode, move))
              for mode in move.modes]
     nodes = _nodes(move)
-    rest, rest_values = _rest_rows(nodes, move.jerk_max is not None)
+    rest, rest_values = rest_rows(nodes, move.jerk_max is not None)
     bounds = np.tile([-1.0, 1.0], (len(nodes) + 1, 1))
     bounds[-1] = (0.0, np.inf)
     if move.jerk_max is not None:
@@ -259,7 +265,7 @@ def _optimum(move):
                          method='highs', options=HIGHS_OPTIONS)
         if result.status != 0 or result.x[-1] * MAX_PEAK < 1.0:
             return _Optimum(None, np.inf, None, bands)
-        accelerations = _on_rest(result.x[:-1] / result.x[-1], rest, rest_values)
+        accelerations = on_rest(result.x[:-1] / result.x[-1], rest, rest_values)
         force = np.outer(accelerations, move.displacement) * (-move.moving_mass
                                                               / move.duration ** 2)
         fine, amplitudes = band_amplitudes(nodes * move.duration, force, move.modes,
@@ -311,7 +317,7 @@ def _binding_mode(move, bands):
     binding mode and frequency.
     """
     nodes = _nodes(move)
-    rest, rest_values = _rest_rows(nodes, move.jerk_max is not None)
+    rest, rest_values = rest_rows(nodes, move.jerk_max is not None)
     residual, jerk, jerk_limits = _bound_rows(move, nodes, bands)
     objective = np.zeros(len(nodes) + 1)
     objective[-1] = 1.0
@@ -352,14 +358,20 @@ def _modal_scales(move):
 
 
 def _band_count(mode, move):
-    return 1 + math.ceil(BAND_DENSITY * 2.0 * move.uncertainty * mode.frequency * move.duration)
+    return lp_band_count(mode.frequency, move.uncertainty, move.duration)
 
 
-def _band(frequency, uncertainty, count):
+def lp_band_count(frequency, uncertainty, duration):
+    """How many frequencies sample a band f (1 -+ u) in the LP: BAND_DENSITY per 1 / T."""
+    return 1 + math.ceil(BAND_DENSITY * 2.0 * uncertainty * frequency * duration)
+
+
+def frequency_band(frequency, uncertainty, count):
+    """``count`` frequencies (Hz) evenly over f (1 -+ u)."""
     return frequency * (1.0 + uncertainty * np.linspace(-1.0, 1.0, count))
 
 
-def _rest_rows(nodes, pinned_ends):
+def rest_rows(nodes, pinned_ends):
     """
     Rows E and values e of E a = e: sigma'(1) = 0, sigma(1) = 1 (sigma(0) = sigma'(0) = 0).
 
@@ -402,7 +414,7 @@ def _bound_rows(move, nodes, bands):
     return residual, np.vstack([difference, -difference]), np.r_[limit, limit]
 
 
-def _on_rest(accelerations, rest, values):
+def on_rest(accelerations, rest, values):
     """Project the LP's a onto E a = e exactly (least change): the law ends at rest at 1."""
     gap = values - rest @ accelerations
     return accelerations + rest.T @ np.linalg.solve(rest @ rest.T, gap)

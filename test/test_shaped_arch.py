@@ -1,0 +1,197 @@
+"""The arch shaped as one LP with the force on the frame inside it (com_shaped cycles)."""
+
+from dataclasses import replace
+
+from delta_balance import PlanningError
+from delta_balance.model.frame import FrameMode
+from delta_balance.model.frame_response import (frame_figures, frame_reaction,
+                                                frame_reaction_basis, FrameState,
+                                                free_response, modal_response)
+from delta_balance.planning.arch import make_arch
+from delta_balance.planning.cycle import (frame_force, FRAME_MARGIN, pick_place_timeline,
+                                          plan_cycle, plan_pick_place, ringing_after,
+                                          standard_cycle)
+from delta_balance.planning.planner import check_limits, join_plans
+from delta_balance.planning.shaped_arch import shaped_arch
+import numpy as np
+import pytest
+
+FORCE = 1000.0
+LIFT = 0.025
+OBJECT = 2.0
+
+
+@pytest.fixture(scope='module')
+def arch(robot):
+    return make_arch(robot, *standard_cycle(robot), LIFT)
+
+
+@pytest.fixture(scope='module')
+def carry(robot, arch):
+    return shaped_arch(robot, arch.segments, OBJECT, FORCE)
+
+
+def frame_peak(robot, plans, ringing=None):
+    joined = join_plans(plans)
+    return np.linalg.norm(frame_reaction(robot.frame, joined.t, joined.shaking_force,
+                                         joined.moving_mass, ringing), axis=1).max()
+
+
+def test_the_basis_reaction_is_frame_reaction_column_by_column(robot):
+    rng = np.random.default_rng(3)
+    t = np.sort(rng.uniform(0.0, 0.3, 50))
+    forces = rng.normal(size=(50, 3, 4)) * 300.0
+    basis = frame_reaction_basis(robot.frame, t, forces, 27.5)
+    for column in range(4):
+        np.testing.assert_allclose(basis[:, :, column],
+                                   frame_reaction(robot.frame, t, forces[:, :, column], 27.5),
+                                   rtol=0.0, atol=1e-9)
+
+
+def test_the_free_response_is_the_damped_sine_of_each_mode(robot):
+    # x = A e^(-zeta w t) sin(w_d t + phi) through x(0) = 1e-4 m, x'(0) = 0
+    frame = robot.frame
+    t = np.linspace(0.0, 0.2, 201)
+    response = free_response(frame, t, FrameState(np.full(3, 1e-4), np.zeros(3)))
+    for index, mode in enumerate(frame.modes):
+        decay, damped = mode.damping * mode.omega, mode.damped_omega
+        phase = np.arctan2(damped, decay)
+        amplitude = 1e-4 / np.sin(phase)
+        expected = amplitude * np.exp(-decay * t) * np.sin(damped * t + phase)
+        np.testing.assert_allclose(response.displacements[:, index], expected, atol=1e-15)
+
+
+def test_ringing_carried_over_is_the_rest_of_the_response(robot):
+    """A force history cut in two: the second half from the first's end state is the same."""
+    frame = robot.frame
+    t = np.linspace(0.0, 0.3, 301)
+    force = np.zeros((301, 3))
+    force[:120] = np.random.default_rng(0).normal(size=(120, 3)) * 500.0
+    whole = frame_reaction(frame, t, force, 27.5)
+    first = modal_response(frame, t[:151], force[:151])
+    second = frame_reaction(frame, t[150:], force[150:], 27.5, first.end_state)
+    np.testing.assert_allclose(second, whole[150:], rtol=0.0, atol=1e-9)
+
+
+def test_the_arch_keeps_the_force_on_the_frame_and_leaves_it_still(robot, carry):
+    """The exact check on the sampled plans, independent of the LP's knots and cuts."""
+    joined = join_plans(carry)
+    figures = frame_figures(robot.frame, joined.t, joined.shaking_force)
+    assert figures['frame_worst_residual_amplitude'] <= robot.frame.residual_tolerance * (
+        1 + 1e-6)
+    peak = frame_peak(robot, carry)
+    assert FORCE * 0.99 <= peak <= FORCE * (1 + FRAME_MARGIN)
+    for plan in carry:
+        check_limits(robot, plan)
+    # three rest-to-rest segments on the gate path's corners
+    assert len(carry) == 3
+    for plan in carry:
+        assert np.abs(plan.platform_velocities[[0, -1]]).max() < 1e-9
+    np.testing.assert_allclose(carry[-1].platform_positions[-1],
+                               standard_cycle(robot)[1], atol=1e-9)
+
+
+def test_the_rigid_shaking_force_may_pass_the_budget_where_the_frame_gives_way(robot, carry):
+    # what the budget on the frame buys over a rigid-base budget: the base moves with the push
+    assert max(plan.peak_shaking_force for plan in carry) > FORCE * 1.02
+
+
+def test_without_modes_to_shape_the_law_is_the_bangbang(robot, arch):
+    """
+    Reduction: a frame too heavy to move and a tolerance that never binds.
+
+    The force on the frame is then the rigid shaking force, and the least-time law under a
+    force bound is the bang-bang: each segment takes 2 sqrt(M |dS| / F) and peaks at 4,
+    up to the ramp over one knot that a piecewise-linear sigma'' needs at the switch.
+    """
+    heavy = [replace(mode, modal_mass=1e9) for mode in robot.frame.modes]
+    still = replace(robot, frame=replace(robot.frame, modes=tuple(heavy),
+                                         residual_tolerance=1.0))
+    plans = shaped_arch(still, arch.segments, OBJECT, FORCE)
+    for plan in plans:
+        length = np.linalg.norm(plan.com_positions[-1] - plan.com_positions[0])
+        bangbang = 2.0 * np.sqrt(plan.moving_mass * length / FORCE)
+        assert bangbang <= plan.duration <= bangbang * 1.05
+        assert plan.peak_shaking_force == pytest.approx(FORCE, rel=2e-3)
+
+
+def test_the_ringing_it_starts_with_counts(robot, arch, carry):
+    """Planned with the ringing of the arch before, it keeps the budget; from rest it may not."""
+    back = shaped_arch(robot, arch.backwards().segments, 0.0, FORCE)
+    ringing = ringing_after(robot.frame, [(0.0, join_plans(back))],
+                            sum(plan.duration for plan in back) + 0.05)
+    planned = shaped_arch(robot, arch.segments, OBJECT, FORCE, ringing=ringing)
+    assert frame_peak(robot, planned, ringing) <= FORCE * (1 + FRAME_MARGIN)
+    assert frame_peak(robot, carry, ringing) > FORCE * (1 + FRAME_MARGIN)
+
+
+def test_a_joint_limit_lengthens_the_arch_until_it_holds(robot, arch, carry):
+    fastest = max(np.abs(plan.joint_velocities).max() for plan in carry)
+    slow = replace(robot, velocity_max=0.8 * fastest)
+    plans = shaped_arch(slow, arch.segments, OBJECT, FORCE)
+    for plan in plans:
+        check_limits(slow, plan)
+    assert sum(plan.duration for plan in plans) > sum(plan.duration for plan in carry)
+
+
+def test_a_budget_no_arch_can_keep_is_refused(robot, arch):
+    with pytest.raises(PlanningError, match=r'to keep the force on the frame <= 0.1 N, more '
+                       'than MAX_DURATION = 10 s'):
+        shaped_arch(robot, arch.segments, OBJECT, 0.1)
+
+
+def test_a_pick_and_place_chained_on_the_ringing_before_keeps_the_budget(robot):
+    pick, place = standard_cycle(robot)
+    first = plan_pick_place(robot, place, pick + [0.02, 0.03, 0.0], place, LIFT, OBJECT, FORCE,
+                            'com_shaped')
+    ringing = first.ringing_at_end(robot.frame)
+    second = plan_pick_place(robot, place, pick - [0.03, 0.01, 0.01], place + [0.0, 0.04, 0.0],
+                             LIFT, OBJECT, FORCE, 'com_shaped', ringing=ringing)
+    assert second.ringing is ringing
+    assert second.frame_force <= FORCE * (1 + FRAME_MARGIN)
+    # the two run back to back from rest: the frame sees what each was planned for
+    timeline = [(start, plan) for start, plan in pick_place_timeline(first, 1)[0]]
+    timeline += [(first.duration + start, plan)
+                 for start, plan in pick_place_timeline(second, 1)[0]]
+    both = frame_force(robot.frame, timeline, first.duration + second.duration)
+    assert both == pytest.approx(max(first.frame_force, second.frame_force), rel=1e-5)
+
+
+def test_the_standard_cycle_runs_faster_than_the_segments_timed_to_a_rigid_budget(robot):
+    pick, place = standard_cycle(robot)
+    arch_row = plan_cycle(robot, pick, place, LIFT, OBJECT, FORCE, 'com_shaped')
+    segments = plan_cycle(robot, pick, place, LIFT, OBJECT, FORCE, 'com_shaped_segments')
+    assert arch_row.settle_time == 0.0 and segments.settle_time == 0.0
+    assert arch_row.cycles_per_minute > 1.05 * segments.cycles_per_minute
+    assert arch_row.frame_force <= FORCE * (1 + FRAME_MARGIN)
+    assert segments.frame_force <= FORCE * 1.0001
+
+
+def test_the_compliant_simulator_keeps_the_budget_and_the_frame_still(robot):
+    """
+    Newton's law on the simulator: one com_shaped period from rest on PyBullet's frame.
+
+    The model is an upper bound where a segment meets the next: there the plan's force steps
+    within a sample, which the base's acceleration follows at once and the servo does not.
+    """
+    from delta_balance.sim.cycle import simulate_cycle
+
+    cycle = plan_cycle(robot, *standard_cycle(robot), LIFT, OBJECT, FORCE, 'com_shaped')
+    run = simulate_cycle(robot, cycle, frame=robot.frame)
+    predicted = frame_force(robot.frame, cycle.timed_plans(1), cycle.cycle_time)
+    assert predicted * 0.95 <= run.peak_shaking_force <= predicted * 1.005
+    assert run.peak_shaking_force <= FORCE * 1.02
+    assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
+
+
+def test_an_arch_on_a_frame_mode_of_any_direction(robot, arch):
+    """A mode tilted off the axes couples the lift's and the transfer's forces: still checked."""
+    tilted = np.array([1.0, 0.0, 1.0]) / np.sqrt(2.0)
+    modes = (FrameMode(tilted, 22.0, 0.02, 400.0),)
+    frame = replace(robot.frame, modes=modes)
+    plans = shaped_arch(replace(robot, frame=frame), arch.segments, OBJECT, FORCE)
+    joined = join_plans(plans)
+    assert frame_figures(frame, joined.t, joined.shaking_force)[
+        'frame_worst_residual_amplitude'] <= frame.residual_tolerance * (1 + 1e-6)
+    assert np.linalg.norm(frame_reaction(frame, joined.t, joined.shaking_force,
+                                         joined.moving_mass), axis=1).max() <= FORCE * 1.005
