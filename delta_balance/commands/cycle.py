@@ -18,6 +18,7 @@ from delta_balance.cli import add_cycle_arguments, positive_float
 from delta_balance.model.description import load_robot
 from delta_balance.planning.cycle import (CLEARANCE, DWELL, plan_cycle, ROW_NOTES, rows,
                                           standard_cycle)
+from delta_balance.planning.shaped_rows import shaped_modes
 import numpy as np
 
 # (title, key, width, format) of each column; residuals and sim columns may be None
@@ -65,7 +66,7 @@ def run(args):
     cycles = [plan_cycle(robot, pick, place, args.lift, args.object_mass,
                          args.max_shaking_force, row=name, dwell=args.dwell, rate=args.rate,
                          clearance=args.clearance) for name in names]
-    table = [cycle.summary() for cycle in cycles]
+    table = [{**cycle.summary(), 'shaped_modes': shaped_modes(cycle)} for cycle in cycles]
     if args.sim:
         from delta_balance.sim.cycle import simulate_cycle
 
@@ -93,8 +94,10 @@ def run(args):
             text = '-' if row[key] is None else format(row[key], style)
             cells.append(f'{text:{"<" if not style else ">"}{width}s}')
         print('  ' + ' '.join(cells))
-    for name in names:
-        print(f'  {name}: {ROW_NOTES[name]}')
+    for name, row in zip(names, table):
+        shaped = '' if row['shaped_modes'] is None else '; shaped against (Hz, per segment) ' \
+            + ', '.join(f'{arch} {modes}' for arch, modes in row['shaped_modes'].items())
+        print(f'  {name}: {ROW_NOTES[name]}{shaped}')
 
 
 def _names(text):

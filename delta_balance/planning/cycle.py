@@ -24,6 +24,7 @@ from delta_balance.planning.arch import CornerPath, make_arch
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.planner import Plan, plan_move, PROFILES
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError
+from delta_balance.planning.shaped_rows import SHAPED_ROW_NOTES, SHAPED_ROWS
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
 from scipy.optimize import brentq
@@ -69,6 +70,7 @@ ROWS = {
     'com_bangbang': _segments('com_bangbang'),
     'com_shaped': _segments('com_shaped'),
     'blended': _blended,
+    **SHAPED_ROWS,
 }
 ROW_NOTES = {
     'platform_quintic': 'platform straight, quintic, in segments',
@@ -78,6 +80,7 @@ ROW_NOTES = {
     'com_bangbang': 'CoM straight, bang-bang, in segments',
     'com_shaped': 'CoM straight, frame-shaped law, in segments',
     'blended': 'one smooth platform path, toppra least time',
+    **SHAPED_ROW_NOTES,
 }
 
 

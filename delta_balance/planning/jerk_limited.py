@@ -27,6 +27,17 @@ def ruckig_plan(robot, start, goal, max_acceleration, max_jerk=math.inf, payload
     length = float(np.linalg.norm(goal - start))
     if length == 0.0:
         raise PlanningError(f'start and goal {start.tolist()} m coincide: nothing to time')
+    trajectory = ruckig_trajectory(length, max_acceleration, max_jerk, start, goal)
+    t = sample_times(trajectory.duration, rate)
+    along = ruckig_samples(trajectory, t).T  # (N, 3): s, s', s''
+    direction = (goal - start) / length
+    return plan_platform_path(robot, t, start + along[:, :1] * direction,
+                              along[:, 1:2] * direction, along[:, 2:3] * direction, payload,
+                              profile, check=check)
+
+
+def ruckig_trajectory(length, max_acceleration, max_jerk=math.inf, start=None, goal=None):
+    """Return Ruckig's rest-to-rest trajectory over ``length`` m (``start``, ``goal``: named)."""
     generator = InputParameter(1)
     generator.current_position, generator.target_position = [0.0], [length]
     generator.max_velocity, generator.max_acceleration = [MAX_SPEED], [max_acceleration]
@@ -34,15 +45,14 @@ def ruckig_plan(robot, start, goal, max_acceleration, max_jerk=math.inf, payload
     trajectory = Trajectory(1)
     result = Ruckig(1).calculate(generator, trajectory)
     if result != Result.Working:
-        raise PlanningError(f'Ruckig cannot time the move from {start.tolist()} to '
-                            f'{goal.tolist()} m: {result}')
-    t = sample_times(trajectory.duration, rate)
-    along = np.array([[values[0] for values in trajectory.at_time(time)]
-                      for time in t])  # (N, 3): s, s', s''
-    direction = (goal - start) / length
-    return plan_platform_path(robot, t, start + along[:, :1] * direction,
-                              along[:, 1:2] * direction, along[:, 2:3] * direction, payload,
-                              profile, check=check)
+        ends = '' if start is None else f' from {start.tolist()} to {goal.tolist()} m'
+        raise PlanningError(f'Ruckig cannot time the move{ends}: {result}')
+    return trajectory
+
+
+def ruckig_samples(trajectory, t):
+    """Return (s, s', s'') of a one-axis Ruckig ``trajectory`` at times ``t``, (3, N)."""
+    return np.array([[values[0] for values in trajectory.at_time(time)] for time in t]).T
 
 
 def ruckig_budget_plan(robot, start, goal, max_shaking_force, max_jerk=math.inf, payload=0.0,

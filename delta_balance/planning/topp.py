@@ -97,11 +97,23 @@ def time_optimal_plan(robot, path, payload, max_shaking_force, rate=1000.0,
     """
     Plan ``path`` rest to rest in least time with peak shaking force <= ``max_shaking_force``.
 
-    Also under the joint velocity and torque limits.  toppra enforces the constraints at its
-    grid points; between them a sampled peak can pass a limit slightly, so the timing is
-    then stretched uniformly by the closed-form factor that brings it back (planner
-    .duration_bounds, and sqrt(F_peak / F) for the force), re-sampled and checked again.
-    Returns a checked Plan.
+    Also under the joint velocity and torque limits: the checked Plan of
+    :func:`time_optimal_timing`, sampled at ``rate``.
+    """
+    timing, duration = time_optimal_timing(robot, path, payload, max_shaking_force, rate,
+                                           profile)
+    return sampled_timing(robot, timing, duration, payload, profile, rate)
+
+
+def time_optimal_timing(robot, path, payload, max_shaking_force, rate=1000.0,
+                        profile='blended'):
+    """
+    Return toppra's parametrisation of ``path`` (ParametrizeConstAccel) and its duration, s.
+
+    toppra enforces the constraints at its grid points; between them a sampled peak can pass
+    a limit slightly, so the timing is then stretched uniformly by the closed-form factor
+    that brings it back (planner.duration_bounds, and sqrt(F_peak / F) for the force),
+    re-sampled at ``rate`` and checked again: the duration returned is the stretched one.
     """
     force = as_positive('max_shaking_force', max_shaking_force)
     masses = PointMasses.of(robot, payload)
@@ -129,12 +141,12 @@ def time_optimal_plan(robot, path, payload, max_shaking_force, rate=1000.0,
     timing = ParametrizeConstAccel(path, gridpoints, speeds)
     duration = timing.duration
     for _ in range(STRETCH_ITERATIONS):
-        stretch = _stretch(robot, _sampled(robot, timing, duration, payload, profile, rate,
-                                           check=False), force)
+        stretch = _stretch(robot, sampled_timing(robot, timing, duration, payload, profile,
+                                                 rate, check=False), force)
         if stretch <= 1.0:
             break
         duration *= stretch * (1.0 + STRETCH_MARGIN)
-    return _sampled(robot, timing, duration, payload, profile, rate)
+    return timing, duration
 
 
 def _stretch(robot, plan, max_shaking_force):
@@ -144,7 +156,7 @@ def _stretch(robot, plan, max_shaking_force):
                + [bound / plan.duration for bound in bounds.values()])
 
 
-def _sampled(robot, timing, duration, payload, profile, rate, check=True):
+def sampled_timing(robot, timing, duration, payload, profile, rate, check=True):
     """Plan ``timing`` slowed down uniformly to ``duration``, sampled at ``rate``."""
     t = sample_times(duration, rate)
     scale = timing.duration / duration
