@@ -8,6 +8,7 @@ mode integrated by solve_ivp, driven by the shaking force measured on the pinned
 
 from dataclasses import replace
 import json
+import math
 
 from delta_balance import load_robot
 from delta_balance.cli import main
@@ -217,11 +218,26 @@ def test_directions_that_are_not_orthogonal_and_misplaced_displacements_are_refu
 def test_compare_sim_frame_adds_the_compliant_figures(capfd, monkeypatch):
     assert main(['compare', '--frame', '--payload', '0', '--json']) == 0
     rows = json.loads(capfd.readouterr().out)
-    assert [row['profile'] for row in rows] == [BALANCED, BASELINE, SHAPED]
-    for row in rows:
+    assert [row['profile'] for row in rows] == [BALANCED, BASELINE, SHAPED, f'{BASELINE}_zvd',
+                                                f'{BASELINE}_ei']
+    for row in rows[:3]:
         assert 1e-5 < row['sim_frame_residual_amplitude'] < 1e-3
         assert 1e-5 < row['sim_platform_residual'] < 2e-3
         assert row['sim_frame_peak_force'] > row['sim_peak_force']
+    # the quintic shaped against the modes it excites above the tolerance: 20 and 24 Hz
+    quintic, zvd, ei = rows[1], rows[3], rows[4]
+    damped = math.sqrt(1.0 - 0.02 ** 2)
+    assert zvd['added_duration'] == pytest.approx((1 / 20 + 1 / 24) / damped, rel=1e-9)
+    assert ei['added_duration'] == pytest.approx(1 / 22.2 / damped, rel=1e-9)
+    for shaped, ratio in ((zvd, 0.01), (ei, 0.05)):  # the shapers' V on the nominal modes
+        residuals, plain = (np.array(row['sim_frame_mode_residuals']) for row in (shaped,
+                                                                                  quintic))
+        assert np.all(residuals[:2] <= ratio * plain[:2]), residuals
+        assert residuals == pytest.approx(shaped['model_frame_mode_residuals'], rel=0.1,
+                                          abs=5e-7)  # the compliant sim agrees with the plan
+        assert shaped['sim_frame_peak_force'] < quintic['sim_frame_peak_force']
+    assert PAPER_MOVE.duration < ei['duration_at_shaped_force'] < PAPER_MOVE.duration \
+        + ei['added_duration']
     monkeypatch.setattr(compare_command, 'load_robot', lambda path: replace(ROBOT, frame=None))
     with pytest.raises(SystemExit):
         main(['compare', '--frame', '--payload', '0'])

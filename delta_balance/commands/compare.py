@@ -6,16 +6,20 @@ lower bound 4 M |dS| / T^2 that no rest-to-rest law can beat.  With --sim, every
 also run in the PyBullet simulator (0 and 4 kg, both profiles, and the balanced profile
 planned for 0 kg while carrying 4 kg) and the measured peaks stand beside the model's.
 With --frame, every case is run again with the robot hanging from the description's
-compliant frame: the residual vibration it leaves and the peak force on that frame.
+compliant frame: the residual vibration it leaves and the peak force on that frame; the
+quintic shaped by ZVD and by EI joins the cases, with the duration each adds, and the
+EI-shaped quintic is timed to com_shaped's peak force to see how much longer it takes.
 """
 
 import json
 
 from delta_balance.model.description import load_robot, RobotDescriptionError
-from delta_balance.planning.paper import compare_profiles, PAPER_MOVE, PAPER_PAYLOADS, summary
+from delta_balance.planning.paper import (BASELINE, compare_profiles, PAPER_MOVE,
+                                          PAPER_PAYLOADS, SHAPED, summary)
+from delta_balance.planning.shaped_rows import shaped_line_plan
 
 # (title, key, width, format) of each column of the --sim table
-SIM_COLUMNS = (('profile', 'profile', 17, ''), ('kg', 'payload', 4, '.0f'),
+SIM_COLUMNS = (('profile', 'profile', 20, ''), ('kg', 'payload', 4, '.0f'),
                ('planned kg', 'planned_payload', 10, '.0f'),
                ('model F N', 'model_peak_force', 9, '.1f'),
                ('sim F N', 'sim_peak_force', 8, '.1f'),
@@ -91,6 +95,8 @@ def run_simulated(robot, args):
         raise RobotDescriptionError(f'{robot.source} has no frame section, which --frame needs')
     cases = simulate_paper_cases(robot, payloads=payloads, rate=args.rate, frame=frame)
     rows = case_table(cases)
+    if frame is not None:
+        _add_shaping_figures(robot, rows, args.rate)
     if args.plot:
         plot_shaking(cases, args.plot)
     if args.json:
@@ -109,7 +115,7 @@ def run_simulated(robot, args):
             cells.append(f'{text:{"<" if not style else ">"}{width}s}')
         print('  ' + ' '.join(cells))
     for row in rows:
-        if row['profile'] != 'platform_quintic' and row['planned_payload'] == row['payload']:
+        if not row['profile'].startswith(BASELINE) and row['planned_payload'] == row['payload']:
             print(f'  {row["profile"]} {row["payload"]:g} kg: measured peak force '
                   f'{row["sim_peak_force"] / row["force_lower_bound"] - 1:+.2%} from the '
                   f'bound 4 M |dS| / T^2 = {row["force_lower_bound"]:.1f} N')
@@ -118,6 +124,8 @@ def run_simulated(robot, args):
                   f'{row["payload"]:g} kg: peak force {row["sim_force_degradation"]:+.2%} '
                   f'measured, {row["model_force_degradation"]:+.2%} predicted, against the '
                   f'plan for {row["payload"]:g} kg')
+    if frame is not None:
+        _print_shaping(rows, frame)
     worst = max(row['max_loop_gap'] for row in rows)
     drift = max(row['max_orientation_drift'] for row in rows)
     static = max(abs(row['sim_static_force'] / row['weight'] - 1.0) for row in rows)
@@ -127,3 +135,42 @@ def run_simulated(robot, args):
           ' the bang-bang law steps its acceleration between two samples')
     if args.plot:
         print(f'  figure written to {args.plot}')
+
+
+def _add_shaping_figures(robot, rows, rate):
+    """
+    Add what shaping costs: ``added_duration`` and ``duration_at_shaped_force`` (s).
+
+    Every row's duration over the paper move's; on EI's rows, the duration of the EI-shaped
+    quintic timed to com_shaped's peak force (None elsewhere).
+    """
+    shaped_force = {row['payload']: row['model_peak_force'] for row in rows
+                    if row['profile'] == SHAPED and row['planned_payload'] == row['payload']}
+    for row in rows:
+        row['added_duration'] = row['duration'] - PAPER_MOVE.duration
+        row['duration_at_shaped_force'] = None
+        if row['profile'] == f'{BASELINE}_ei':
+            row['duration_at_shaped_force'] = shaped_line_plan(
+                robot, PAPER_MOVE.start, PAPER_MOVE.goal, 'quintic', 'ei',
+                shaped_force[row['payload']], row['payload'], rate).duration
+
+
+def _print_shaping(rows, frame):
+    """Print each mode's residual (plan / compliant sim) and what shaping the quintic costs."""
+    names = ' / '.join(f'{mode.frequency:g} Hz' for mode in frame.modes)
+    print(f'  residual per mode ({names}), plan / compliant sim, um:')
+    for row in rows:
+        cells = ', '.join(f'{1e6 * plan:.0f} / {1e6 * sim:.0f}' for plan, sim in zip(
+            row['model_frame_mode_residuals'], row['sim_frame_mode_residuals']))
+        planned = '' if row['planned_payload'] == row['payload'] else \
+            f' planned for {row["planned_payload"]:g} kg'
+        print(f'    {row["profile"]} {row["payload"]:g} kg{planned}: {cells}')
+    for row in rows:
+        if row['profile'].startswith(f'{BASELINE}_'):
+            print(f'  {row["profile"]} {row["payload"]:g} kg: {1e3 * row["added_duration"]:.1f} '
+                  f'ms added to the quintic, peak force {row["model_peak_force"]:.1f} N')
+        if row['duration_at_shaped_force'] is not None:
+            duration = row['duration_at_shaped_force']
+            print(f'  {row["profile"]} {row["payload"]:g} kg at the peak force of {SHAPED}: '
+                  f'{duration:.4f} s, {duration / PAPER_MOVE.duration - 1.0:+.1%} over its '
+                  f'{PAPER_MOVE.duration:g} s')

@@ -26,6 +26,7 @@ from delta_balance.planning.input_shaping import frame_shaper, shape_command, Sh
 from delta_balance.planning.jerk_limited import (ruckig_budget_plan, ruckig_samples,
                                                  ruckig_trajectory)
 from delta_balance.planning.planner import Plan, plan_move, plan_platform_path
+from delta_balance.planning.sampling import sample_times
 from delta_balance.planning.time_laws import TIME_LAWS
 from delta_balance.planning.topp import sampled_timing, time_optimal_timing
 import numpy as np
@@ -109,7 +110,7 @@ def line_command(start, goal, law):
 def shaped_line_plan(robot, start, goal, law, kind, max_shaking_force, payload=0.0,
                      rate=1000.0, profile=None):
     """Plan a straight segment by ``law`` ('ruckig', 'quintic') shaped by ``kind`` at a budget."""
-    profile = profile or f'{"ruckig" if law == "ruckig" else "platform_" + law}_{kind}'
+    profile = profile or f'{_line_profile(law)}_{kind}'
     if law == 'ruckig':
         unshaped = ruckig_budget_plan(robot, start, goal, max_shaking_force, math.inf, payload,
                                       rate, profile)
@@ -118,6 +119,20 @@ def shaped_line_plan(robot, start, goal, law, kind, max_shaking_force, payload=0
                              rate=rate, max_shaking_force=max_shaking_force)
     return shaped_plan(robot, line_command(start, goal, law), unshaped, kind, payload, rate,
                        profile, max_shaking_force)
+
+
+def shaped_move(robot, start, goal, duration, law, kind, payload=0.0, rate=1000.0):
+    """
+    Plan the straight move of ``duration`` s by ``law``, shaped by ``kind``: a ShapedPlan.
+
+    The shaper's duration is added to the move's; ``law`` as in :func:`line_command`.
+    """
+    command = line_command(start, goal, law)
+    t = sample_times(duration, rate)
+    profile = _line_profile(law)
+    unshaped = plan_platform_path(robot, t, *command.place(*command.at(duration)(t)), payload,
+                                  profile)
+    return shaped_plan(robot, command, unshaped, kind, payload, rate, f'{profile}_{kind}')
 
 
 def shaped_blended_plan(robot, corners, clearance, kind, max_shaking_force, payload=0.0,
@@ -155,6 +170,10 @@ def shaped_modes(cycle):
         return None
     return {name: [[mode.frequency for mode in plan.shaped_modes] for plan in move.plans]
             for name, move in moves.items()}
+
+
+def _line_profile(law):
+    return 'ruckig' if law == 'ruckig' else f'platform_{law}'
 
 
 def _shaped(plan, profile, modes, shaper):

@@ -19,10 +19,12 @@ from delta_balance.model.mass_model import PointMasses
 from delta_balance.planning.paper import (BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS,
                                           reduction, SHAPED)
 from delta_balance.planning.planner import Plan, plan_move
+from delta_balance.planning.shaped_rows import shaped_move
 from delta_balance.sim.run import SimResult, simulate
 import numpy as np
 
 WRONG_PLANNED_PAYLOAD = 0.0  # kg the balanced profile is planned for in the wrong-payload case
+SHAPERS = ('zvd', 'ei')  # the shapers of the quintic's cases on a compliant frame
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,7 @@ class SimCase:
             'profile': self.profile,
             'payload': self.payload,
             'planned_payload': self.planned_payload,
+            'duration': self.plan.duration,
             'rate': result.rate,
             'model_peak_force': model_peak_force,
             'sim_peak_force': result.peak_shaking_force,
@@ -129,16 +132,22 @@ def simulate_paper_cases(robot, payloads=PAPER_PAYLOADS, rate=1000.0, move=PAPER
     Simulate the paper's cases at ``rate``; plans are sampled at the same rate.
 
     Every profile for every payload, then the balanced profile planned for 0 kg while
-    carrying each non-zero payload; each also on the compliant ``frame`` if one is given.
+    carrying each non-zero payload; each also on the compliant ``frame`` if one is given,
+    and then the quintic of the same duration convolved with each of SHAPERS, designed
+    from the robot's frame (planning/shaped_rows.shaped_move).
     """
     runs = [(profile, payload, payload) for payload in payloads
             for profile in (BALANCED, BASELINE, SHAPED)]
     runs += [(BALANCED, WRONG_PLANNED_PAYLOAD, payload) for payload in payloads
              if payload != WRONG_PLANNED_PAYLOAD]
-    return [simulate_case(robot, plan_move(robot, move.start, move.goal, move.duration,
-                                           payload=planned, profile=profile, rate=rate),
-                          payload, rate, frame)
-            for profile, planned, payload in runs]
+    plans = [(plan_move(robot, move.start, move.goal, move.duration, payload=planned,
+                        profile=profile, rate=rate), payload)
+             for profile, planned, payload in runs]
+    if frame is not None:
+        plans += [(shaped_move(robot, move.start, move.goal, move.duration, 'quintic', kind,
+                               payload, rate), payload)
+                  for payload in payloads for kind in SHAPERS]
+    return [simulate_case(robot, plan, payload, rate, frame) for plan, payload in plans]
 
 
 def simulate_case(robot, plan, payload, rate=1000.0, frame=None):
