@@ -8,7 +8,9 @@ from delta_balance.planning.arch import CornerPath, distance_to_polyline, make_a
 from delta_balance.planning.cycle import plan_arch
 from delta_balance.planning.input_shaping import (DESIGNS, ei_shaper, frame_shaper,
                                                   shape_command, VIBRATION_LIMIT, zv_shaper)
+from delta_balance.planning.paper import SHAPED
 from delta_balance.planning.shaped_rows import shaped_line_plan
+from delta_balance.planning.shaper_plots import plot_robustness, robustness
 from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
 import pytest
@@ -137,3 +139,35 @@ def test_the_shaped_blended_arch_keeps_its_path(robot):
     assert plan.peak_shaking_force <= FORCE * (1 + 1e-6)
     assert [mode.frequency for mode in plan.shaped_modes] == [20.0]
     assert plan.duration > blended.duration
+
+
+@pytest.fixture(scope='module')
+def robustness_curve(robot):
+    return robustness(robot, errors=np.linspace(-0.3, 0.3, 25))
+
+
+def test_the_robustness_figure_s_numbers(robustness_curve, robot):
+    curve = robustness_curve
+    errors, residuals, mode = curve['errors'], curve['residuals'], curve['mode']
+    unshaped = residuals['ruckig']
+    for kind in ('ei', 'zv'):
+        plan = curve['plans'][f'ruckig_{kind}']
+        assert plan.shaper.frequencies == frame_shaper(robot.frame, kind,
+                                                       robot.frame.modes[:2]).frequencies
+        assert plan.duration == pytest.approx(0.1264 + plan.shaper.duration, abs=1e-12)
+        # the shaper's closed-form ratio, to the CoM's remainder (the CoM is not linear in the
+        # platform, so the force is not exactly the unshaped force convolved)
+        expected = plan.shaper.residual_ratio(mode.frequency * (1 + errors), mode.damping) \
+            * unshaped
+        assert np.abs(residuals[f'ruckig_{kind}'] - expected).max() <= 0.04 * unshaped.max()
+        assert residuals[f'ruckig_{kind}'].max() <= curve['tolerance'] * 1.2
+    zero = np.argmin(np.abs(errors))
+    assert residuals['ruckig_zv'][zero] <= 0.03 * unshaped[zero]  # ZV's V = 0 there
+    within = np.abs(errors) <= curve['uncertainty'] + 1e-12
+    assert residuals[SHAPED][within].max() <= curve['tolerance'] * 1.01  # its LP's band
+    assert residuals[SHAPED][~within].max() > 2 * curve['tolerance']  # and only there
+
+
+def test_the_robustness_figure_is_drawn(robustness_curve, tmp_path):
+    plot_robustness(robustness_curve, tmp_path / 'robustness.png')
+    assert (tmp_path / 'robustness.png').stat().st_size > 10_000

@@ -121,18 +121,23 @@ def shaped_line_plan(robot, start, goal, law, kind, max_shaking_force, payload=0
                        profile, max_shaking_force)
 
 
+def line_plan(robot, start, goal, duration, law, payload=0.0, rate=1000.0):
+    """Plan the straight move of ``duration`` s by ``law`` (as in :func:`line_command`)."""
+    command = line_command(start, goal, law)
+    t = sample_times(duration, rate)
+    return plan_platform_path(robot, t, *command.place(*command.at(duration)(t)), payload,
+                              _line_profile(law))
+
+
 def shaped_move(robot, start, goal, duration, law, kind, payload=0.0, rate=1000.0):
     """
     Plan the straight move of ``duration`` s by ``law``, shaped by ``kind``: a ShapedPlan.
 
     The shaper's duration is added to the move's; ``law`` as in :func:`line_command`.
     """
-    command = line_command(start, goal, law)
-    t = sample_times(duration, rate)
-    profile = _line_profile(law)
-    unshaped = plan_platform_path(robot, t, *command.place(*command.at(duration)(t)), payload,
-                                  profile)
-    return shaped_plan(robot, command, unshaped, kind, payload, rate, f'{profile}_{kind}')
+    return shaped_plan(robot, line_command(start, goal, law),
+                       line_plan(robot, start, goal, duration, law, payload, rate), kind,
+                       payload, rate, f'{_line_profile(law)}_{kind}')
 
 
 def shaped_blended_plan(robot, corners, clearance, kind, max_shaking_force, payload=0.0,
