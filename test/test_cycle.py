@@ -13,6 +13,7 @@ from delta_balance.planning.cycle import (BUDGET_TOLERANCE, frame_force, frame_s
                                           within_frame_budget)
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.shaped_rows import shaped_modes
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
 import pytest
@@ -163,6 +164,18 @@ def test_with_settling_counted_the_shaped_cycle_is_the_fastest(cycles):
     assert rate['com_shaped'] > max(rate['ruckig'], rate['ruckig_jerk2000'])
     assert cycles['blended'].cycle_time < cycles['com_bangbang'].cycle_time
     assert cycles['com_shaped'].settle_time < cycles['com_bangbang'].settle_time
+
+
+def test_the_shaped_anchors_do_not_wait_and_say_what_they_shaped(cycles):
+    # the 25 mm lifts leave every mode within its tolerance; the transfer along x rings 20 Hz
+    for row, bare in (('ruckig_zv', 'ruckig'), ('ruckig_zvd', 'ruckig'),
+                      ('ruckig_ei', 'ruckig'), ('platform_quintic_ei', 'platform_quintic')):
+        cycle = cycles[row]
+        assert shaped_modes(cycle) == {'carry': [[], [20.0], []], 'back': [[], [20.0], []]}
+        assert cycle.settle_time == 0.0, row
+        assert cycle.cycles_per_minute > 1.5 * cycles[bare].cycles_per_minute, row
+    assert shaped_modes(cycles['blended_ei']) == {'carry': [[20.0]], 'back': [[20.0]]}
+    assert shaped_modes(cycles['ruckig']) is None
 
 
 def test_what_each_arch_carries(robot, cycles):
@@ -319,6 +332,7 @@ def test_the_cycle_command(capsys):
     for row in table:
         assert row['cycles_per_minute'] == pytest.approx(60 / row['cycle_time'])
         assert row['peak_shaking_force'] <= FORCE * 1.005
+        assert row['shaped_modes'] is None  # neither row shapes
     with pytest.raises(SystemExit) as refused:
         main(['cycle', '--lift', '-0.01'])
     assert refused.value.code == 2
