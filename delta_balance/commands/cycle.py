@@ -22,7 +22,7 @@ from delta_balance.planning.shaped_rows import shaped_modes
 import numpy as np
 
 # (title, key, width, format) of each column; residuals and sim columns may be None
-COLUMNS = (('profile', 'profile', 17, ''), ('motion s', 'motion_time', 8, '.4f'),
+COLUMNS = (('profile', 'profile', 19, ''), ('motion s', 'motion_time', 8, '.4f'),
            ('settle s', 'settle_time', 8, '.4f'), ('cycle s', 'cycle_time', 7, '.4f'),
            ('cycles/min', 'cycles_per_minute', 10, '.1f'),
            ('peak F N', 'peak_shaking_force', 8, '.1f'),
