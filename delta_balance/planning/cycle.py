@@ -25,6 +25,7 @@ from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.planner import join_plans, plan_move, PROFILES
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError
 from delta_balance.planning.shaped_arch import FRAME_MARGIN, MAX_TIGHTENINGS, shaped_arch
+from delta_balance.planning.shaped_rows import SHAPED_ROW_NOTES, SHAPED_ROWS
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
 from scipy.optimize import brentq
@@ -80,6 +81,7 @@ ROWS = {
     'com_shaped_segments': _segments('com_shaped'),
     'com_shaped': _shaped_arch,
     'blended': _blended,
+    **SHAPED_ROWS,
 }
 ROW_NOTES = {
     'platform_quintic': 'platform straight, quintic, in segments',
@@ -90,6 +92,7 @@ ROW_NOTES = {
     'com_shaped_segments': 'CoM straight, frame-shaped law per segment, rigid-base budget',
     'com_shaped': 'CoM straight in segments, the arch shaped as one LP, budget on the frame',
     'blended': 'one smooth platform path, toppra least time',
+    **SHAPED_ROW_NOTES,
 }
 
 
