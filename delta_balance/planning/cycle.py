@@ -38,6 +38,7 @@ LOAD_STEP = 1e-6  # s over which the force on the frame falls to 0 after a move,
 # The standard cycle: pick and place ACROSS apart on either side of home, over LIFT, with an
 # object of OBJECT_MASS, to a shaking-force BUDGET.
 ACROSS, LIFT, OBJECT_MASS, BUDGET = 0.305, 0.025, 2.0, 1000.0  # m, m, kg, N
+RANDOM_WINDOW = np.array([0.04, 0.06, 0.015])  # m, +- about the standard pick and place
 
 
 def _segments(profile):
@@ -100,6 +101,19 @@ def standard_cycle(robot):
     """Return the pick and the place of the standard cycle of ``robot`` (m)."""
     across = np.array([ACROSS / 2.0, 0.0, 0.0])
     return robot.home - across, robot.home + across
+
+
+def random_requests(robot, count, seed):
+    """
+    Return ``count`` (pick, place) pairs (m) drawn uniformly about the standard cycle's.
+
+    Each within RANDOM_WINDOW of the standard pick and place, as a vision- or conveyor-fed
+    cell asks for them: every pick a new one.  The same ``seed`` draws the same pairs.
+    """
+    rng = np.random.default_rng(seed)
+    ends = np.array(standard_cycle(robot))
+    return [tuple(ends + rng.uniform(-1.0, 1.0, (2, 3)) * RANDOM_WINDOW)
+            for _ in range(count)]
 
 
 def rows():

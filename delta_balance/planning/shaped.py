@@ -361,9 +361,9 @@ def _band_count(mode, move):
     return lp_band_count(mode.frequency, move.uncertainty, move.duration)
 
 
-def lp_band_count(frequency, uncertainty, duration):
-    """How many frequencies sample a band f (1 -+ u) in the LP: BAND_DENSITY per 1 / T."""
-    return 1 + math.ceil(BAND_DENSITY * 2.0 * uncertainty * frequency * duration)
+def lp_band_count(frequency, uncertainty, duration, density=BAND_DENSITY):
+    """Return how many frequencies sample a band f (1 -+ u) in an LP: ``density`` per 1 / T."""
+    return 1 + math.ceil(density * 2.0 * uncertainty * frequency * duration)
 
 
 def frequency_band(frequency, uncertainty, count):

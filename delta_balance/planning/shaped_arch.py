@@ -47,6 +47,10 @@ MAX_ROUNDS = 20
 """LP solves at one set of durations that add cuts before it counts as failed."""
 SCALE_TOLERANCE = 1e-3
 """Relative: the search ends when its next step would shorten the arch by less than this."""
+PEAK_SLACK = 1e-3
+"""An LP peak this fraction over the budget passes (the exact check allows FRAME_MARGIN)."""
+BAND_DENSITY = 1.0
+"""The LP's first band frequencies per 1 / T of band width; the check's grid adds the rest."""
 MAX_SEARCH_STEPS = 25
 START_SCALE = 1.05
 """The first factor tried over each segment's bang-bang duration at the budget, rigid base."""
@@ -119,7 +123,7 @@ class _ArchProblem:
                       np.repeat(self.directions[segment_of], 2, axis=0)
                       * np.tile([[1.0], [-1.0]], (len(segment_of), 1)))]
         self.cuts += [('band', index, frequency_band(mode.frequency, uncertainty, lp_band_count(
-            mode.frequency, uncertainty, duration)), None)
+            mode.frequency, uncertainty, duration, BAND_DENSITY)), None)
             for index, mode in enumerate(self.frame.modes)]
         self.highs = highspy.Highs()
         self.highs.setOptionValue('output_flag', False)
@@ -323,7 +327,7 @@ def _shortest(problem, lowest):
     for _ in range(MAX_SEARCH_STEPS):
         solution = problem.solve(factors * base)
         peaks = np.full(len(base), math.inf) if solution is None else solution.peaks
-        passed = solution is not None and peaks.max() <= budget
+        passed = solution is not None and peaks.max() <= budget * (1.0 + PEAK_SLACK)
         if passed and (best is None or solution.durations.sum() < best.durations.sum()):
             best = solution
         history.append((factors, peaks))
