@@ -170,6 +170,14 @@ def _mean(values):
     return float(np.mean(values)) if len(values) else math.nan
 
 
+def _median_ms(values):
+    return f'{1e3 * np.median(values):.0f}' if len(values) else '-'
+
+
+def _max_ms(values):
+    return f'{1e3 * np.max(values):.0f}' if len(values) else '-'
+
+
 def _short(profile):
     """com_bangbang -> bangbang, the name a reduction row has room for."""
     return profile.partition('_')[2]
@@ -186,7 +194,8 @@ class CycleReport:
 
     ``requests`` are the planner's ``queued`` values of each request, ``starts`` the sim's
     stamp (s) of each request's first move starting, ``moves`` the monitor's metrics of every
-    move in order and ``object_changes`` (stamp s, kg) each object the sim took or let go.
+    move in order, ``object_changes`` (stamp s, kg) each object the sim took or let go and
+    ``answer_times`` (s) how long the planner took to answer each request, sent to answered.
     The steady cycle is from the second request on: the first one comes from elsewhere.
     """
 
@@ -195,6 +204,7 @@ class CycleReport:
     starts: tuple
     moves: tuple
     object_changes: tuple
+    answer_times: tuple = ()
 
     @property
     def periods(self):
@@ -208,6 +218,12 @@ class CycleReport:
         planned, measured = self.periods
         late = measured - planned
         return late[late > GAP]
+
+    @property
+    def idle_time(self):
+        """Return the sim's idle time between one request's end and the next one's start, s."""
+        planned, measured = self.periods
+        return float(np.maximum(measured - planned, 0.0).sum())
 
     @property
     def planned_cycle_time(self):
@@ -245,6 +261,9 @@ class CycleReport:
                f'after the moves before them had ended), by up to {self.gaps.max():.3f} s'
                if len(self.gaps) else
                'every request started as the one before ended'),
+            f'  planner answers in {_median_ms(self.answer_times)} ms median, '
+            f'{_max_ms(self.answer_times)} ms at most; the sim idle between requests '
+            f'{1e3 * self.idle_time:.1f} ms in all',
             f'  peak shaking force on a rigid base '
             f'{self.figure(Key.PREDICTED_PEAK_FORCE, self.requests):.1f} N planned'
             + (f' (on the frame {on_frame:.1f} N)' if math.isfinite(on_frame) else '')

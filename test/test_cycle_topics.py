@@ -3,16 +3,19 @@ Pick-and-place cycles over the topics: the real executables as processes, a cell
 
 One cycle request message asks for a pick and place; each bad request is refused with its
 reason and the next valid one still runs; 100 cycles run without a gap, every move measured,
-the object carried exactly between the pick and the place.
+the object carried exactly between the pick and the place; 30 requests, each a new pick and
+place, run without a gap too.
 """
 
+import json
 import os
 
 from delta_balance.commands.demo import NodeProcesses, NODES
 from delta_balance.nodes.cell_controller import CellController, CycleLog
 from delta_balance.nodes.cycle_request import cycle_message
 from delta_balance.nodes.support import with_default_namespace
-from delta_balance.planning.cycle import BUDGET, LIFT, OBJECT_MASS, standard_cycle
+from delta_balance.planning.cycle import (BUDGET, LIFT, OBJECT_MASS, random_requests,
+                                          standard_cycle)
 from delta_balance.protocol import Event, Key
 import numpy as np
 import pytest
@@ -20,6 +23,7 @@ import rclpy
 from ros_helpers import bad_cycle_requests
 
 CYCLES = 100
+RANDOM_PICKS = 30
 PROFILE = 'com_shaped'
 ANSWER_TIMEOUT = 60.0  # s, on a loaded machine
 
@@ -71,7 +75,7 @@ def test_every_bad_cycle_request_is_refused_and_a_valid_one_runs_after(cell, rob
 
 def test_a_hundred_cycles_run_without_gaps_every_move_measured(cell, robot):
     pick, place = standard_cycle(robot)
-    report = cell.play_cycles(pick, place, LIFT, OBJECT_MASS, CYCLES, PROFILE, BUDGET,
+    report = cell.play_cycles([(pick, place)] * CYCLES, LIFT, OBJECT_MASS, PROFILE, BUDGET,
                               timeout=ANSWER_TIMEOUT)
     assert len(report.requests) == CYCLES
     assert all(request['message'] == Event.QUEUED for request in report.requests)
@@ -98,3 +102,21 @@ def test_a_hundred_cycles_run_without_gaps_every_move_measured(cell, robot):
     assert np.all(np.abs(np.array(changes) - np.array(planned)).max(axis=0) <= [1.5e-3, 1e-12])
     carried = [float(move[Key.PAYLOAD]) for move in report.moves]
     assert carried[-2 * (CYCLES - 1):] == [0.0, OBJECT_MASS] * (CYCLES - 1)
+
+
+def test_every_pick_a_new_one_runs_without_a_gap(cell, robot):
+    """30 requests, each with a new pick and place, two kept ahead of the sim (issue 16)."""
+    ends = random_requests(robot, RANDOM_PICKS, seed=30)
+    report = cell.play_cycles(ends, LIFT, OBJECT_MASS, PROFILE, BUDGET, timeout=ANSWER_TIMEOUT)
+    assert len(report.requests) == RANDOM_PICKS
+    assert all(request['message'] == Event.QUEUED for request in report.requests)
+    # each request is the one asked for: its moves end at its place
+    for request, (_, place) in zip(report.requests, ends):
+        np.testing.assert_allclose(json.loads(request['place']), place, atol=1e-9)
+    # no gap in the chain: the sim idles at most 1 ms a cycle between a request and the next
+    assert report.idle_time <= 1e-3 * (RANDOM_PICKS - 1), report.lines()
+    assert len(report.moves) == sum(int(request[Key.MOVES]) for request in report.requests)
+    assert all(move[Key.INTERRUPTED] == 'false' for move in report.moves)
+    assert report.measured_cycle_time == pytest.approx(report.planned_cycle_time, rel=0.03), \
+        report.lines()
+    assert len(report.answer_times) == RANDOM_PICKS

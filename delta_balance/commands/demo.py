@@ -115,8 +115,8 @@ def play_scenario(watch):
         cycles = []
         for profile in CYCLE_PROFILES:
             print(f'cycles: {DEMO_CYCLES} pick and places with {profile}...', flush=True)
-            cycles.append(controller.play_cycles(pick, place, LIFT, OBJECT_MASS, DEMO_CYCLES,
-                                                 profile, BUDGET))
+            cycles.append(controller.play_cycles([(pick, place)] * DEMO_CYCLES, LIFT,
+                                                 OBJECT_MASS, profile, BUDGET))
         return results, cycles
     finally:
         controller.destroy_node()

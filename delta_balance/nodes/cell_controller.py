@@ -6,8 +6,10 @@ would, plays each move of :func:`delta_balance.cell.paper_scenario` (planner set
 through its parameter service, payload latched, goal), waiting for the planner's status,
 the sim's ``accepted`` and ``done`` and the monitor's metrics of that trajectory, and prints
 the table.  With ``--cycles N`` it asks instead for N pick and places between two points,
-three requests ahead, and prints the cycle time and the frame's figures.  Run it with
-``ros2 run delta_balance cell_controller`` next to the three nodes.
+with ``--random-picks N`` for N, each with a new pick and place as a vision-fed cell asks,
+two requests ahead, and prints the cycle time, the planner's answer times, the gaps and the
+frame's figures.  Run it with ``ros2 run delta_balance cell_controller`` next to the three
+nodes.
 """
 
 import argparse
@@ -21,7 +23,7 @@ from delta_balance.cli import add_cycle_arguments, positive_int
 from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
 from delta_balance.nodes.cycle_request import cycle_message
-from delta_balance.planning.cycle import standard_cycle
+from delta_balance.planning.cycle import random_requests, standard_cycle
 from delta_balance.planning.planner import PROFILES
 from delta_balance.protocol import Event, Key, stamp_seconds, TRUE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -50,7 +52,7 @@ HOMING_ANSWER_TIMEOUT = 2.0  # s for the sim's and the monitor's answers to a ho
 # s between two tries of a transiently refused goal or request: a few tries while the chain
 # starts, not a flood that depth-10 readers (the monitor's bag) cannot keep up with.
 RETRY_PERIOD = 0.05
-REQUESTS_AHEAD = 3  # cycle requests out before the earliest is done: planning never waits
+REQUESTS_AHEAD = 2  # cycle requests out before the earliest is done: planning never waits
 
 
 class Unheard(CellError):
@@ -165,10 +167,10 @@ class CellController(Node):
                                 f'{payload:g} kg to be acknowledged')
             self._sent['payload'] = payload
 
-    def play_cycles(self, pick, place, lift, object_mass, cycles, profile, max_shaking_force,
-                    progress=None, timeout=STEP_TIMEOUT):
+    def play_cycles(self, ends, lift, object_mass, profile, max_shaking_force, progress=None,
+                    timeout=STEP_TIMEOUT):
         """
-        Ask for ``cycles`` pick and places and follow every move to its metrics.
+        Ask for a pick and place between each (pick, place) of ``ends``; follow every move.
 
         The tool carries no payload of its own.  REQUESTS_AHEAD requests are out at any
         time, the next one sent when the earliest is done; ``progress(index, count,
@@ -179,9 +181,13 @@ class CellController(Node):
         self._send_payload(0.0, timeout)
         self.set_planner_parameters(profile=profile, max_shaking_force=float(max_shaking_force))
         log = CycleLog(self.statuses)
-        request = cycle_message(pick, place, lift, object_mass)
-        self.request_cycle(request, log, timeout)
-        for _ in range(1, min(REQUESTS_AHEAD, cycles)):
+        requests = [cycle_message(pick, place, lift, object_mass) for pick, place in ends]
+        cycles = len(requests)
+        sent_at = [self._now()]
+        self.request_cycle(requests[0], log, timeout)
+        sent_at[0] = log.sent
+        for request in requests[1:REQUESTS_AHEAD]:
+            sent_at.append(self._now())
             self._cycle.publish(request)
         sent, moves = min(REQUESTS_AHEAD, cycles), 0
         for index in range(cycles):
@@ -195,7 +201,8 @@ class CellController(Node):
                             f'{SIM} to finish the moves of cycle request {index + 1}',
                             timeout + float(answer[Key.DURATION]))
             if sent < cycles:
-                self._cycle.publish(request)
+                sent_at.append(self._now())
+                self._cycle.publish(requests[sent])
                 sent += 1
             if progress is not None:
                 progress(index + 1, cycles, answer)
@@ -206,7 +213,9 @@ class CellController(Node):
         return CycleReport(profile, tuple(log.answers),
                            tuple(log.executing[first][1] for first in firsts),
                            tuple(log.metrics[trajectory] for trajectory, _ in log.executing),
-                           tuple(log.object_changes))
+                           tuple(log.object_changes),
+                           tuple(answered - asked for answered, asked
+                                 in zip(log.answer_stamps, sent_at)))
 
     def _run(self, move, timeout, answer_timeout):
         """Send the goal and follow it; ``answer_timeout`` for the sim's and monitor's."""
@@ -260,6 +269,7 @@ class CellController(Node):
         answered = len(log.answers)
         while True:
             log.transient.clear()
+            log.sent = self._now()
             self._cycle.publish(request)
             self.spin_until(lambda: log.read() and (len(log.answers) > answered
                                                     or log.transient),
@@ -283,6 +293,10 @@ class CellController(Node):
             if not result.successful:
                 raise CellError(f'{PLANNER} refused {name} = {value!r}: {result.reason}')
             self._sent[name] = value
+
+    def _now(self):
+        """Return this node's clock, s: the planner stamps its statuses by the same one."""
+        return self.get_clock().now().nanoseconds / support.NANOSECONDS
 
     def _pause(self, seconds):
         """Spin for ``seconds``: what comes meanwhile is received."""
@@ -326,7 +340,8 @@ class CycleLog:
     """
     The statuses of a run of cycles, read once each from the controller's lists.
 
-    ``answers`` are the planner's answers to cycle requests, ``executing`` (trajectory id,
+    ``answers`` are the planner's answers to cycle requests (``answer_stamps`` their
+    stamps, s), ``sent`` when the last request went out, ``executing`` (trajectory id,
     stamp s) and ``done`` the sim's moves, ``object_changes`` (stamp s, kg) its object,
     ``metrics`` the monitor's by trajectory id.  :meth:`read` raises CellError on a
     rejected move or aborted cycles.
@@ -336,6 +351,7 @@ class CycleLog:
         self._statuses = statuses
         self._read = {topic: len(received) for topic, received in statuses.items()}
         self.answers, self.executing, self.done, self.object_changes = [], [], [], []
+        self.answer_stamps, self.sent = [], None
         self.transient = []  # transient refusals of cycle requests, not answers
         self.metrics = {}
 
@@ -352,7 +368,11 @@ class CycleLog:
         message = values['message']
         if topic == protocol.PLANNER_STATUS and Key.CYCLE_ID in values \
                 and message != Event.PLANNED:
-            (self.transient if values.get(Key.TRANSIENT) == TRUE else self.answers).append(values)
+            if values.get(Key.TRANSIENT) == TRUE:
+                self.transient.append(values)
+            else:
+                self.answers.append(values)
+                self.answer_stamps.append(stamp)
         elif topic == protocol.PLANNER_STATUS and message == Event.ABORTED:
             raise CellError(f'{PLANNER} aborted the cycles: {values[Key.REASON]}')
         elif topic == protocol.SIM_STATUS and message == Event.REJECTED:
@@ -381,8 +401,14 @@ def main(argv=None):
     parser = argparse.ArgumentParser(
         prog='cell_controller', description=__doc__.strip().splitlines()[0],
         epilog='ROS arguments follow --ros-args, e.g. -r __ns:=/cell_a')
-    parser.add_argument('--cycles', type=positive_int, metavar='N',
-                        help='run N pick and places instead of the paper scenario')
+    runs = parser.add_mutually_exclusive_group()
+    runs.add_argument('--cycles', type=positive_int, metavar='N',
+                      help='run N pick and places instead of the paper scenario')
+    runs.add_argument('--random-picks', type=positive_int, metavar='N',
+                      help='run N pick and places, each pick and place drawn anew within '
+                      '+-(40, 60, 15) mm of the standard ones (or of --pick and --place)')
+    parser.add_argument('--seed', type=int, default=0,
+                        help='the random generator seed of --random-picks (default 0)')
     add_cycle_arguments(parser)
     parser.add_argument('--profile', default='com_shaped', choices=PROFILES,
                         help='how the planner plans the cycles (default com_shaped)')
@@ -390,12 +416,15 @@ def main(argv=None):
     rclpy.init(args=support.with_default_namespace(argv))
     controller = CellController()
     try:
-        if args.cycles is not None:
-            pick, place = standard_cycle(load_robot())
+        if args.cycles is not None or args.random_picks is not None:
+            robot = load_robot()
+            pick, place = standard_cycle(robot)
+            pick = pick if args.pick is None else np.asarray(args.pick)
+            place = place if args.place is None else np.asarray(args.place)
+            ends = [(pick, place)] * args.cycles if args.random_picks is None else \
+                random_requests(robot, args.random_picks, args.seed, (pick, place))
             report = controller.play_cycles(
-                pick if args.pick is None else args.pick,
-                place if args.place is None else args.place, args.lift,
-                args.object_mass, args.cycles, args.profile, args.max_shaking_force,
+                ends, args.lift, args.object_mass, args.profile, args.max_shaking_force,
                 progress=lambda index, count, _: print(f'cycle {index}/{count} done',
                                                        flush=True))
             print('\n'.join(report.lines()))

@@ -103,15 +103,16 @@ def standard_cycle(robot):
     return robot.home - across, robot.home + across
 
 
-def random_requests(robot, count, seed):
+def random_requests(robot, count, seed, ends=None):
     """
-    Return ``count`` (pick, place) pairs (m) drawn uniformly about the standard cycle's.
+    Return ``count`` (pick, place) pairs (m) drawn uniformly about ``ends`` (pick, place).
 
-    Each within RANDOM_WINDOW of the standard pick and place, as a vision- or conveyor-fed
-    cell asks for them: every pick a new one.  The same ``seed`` draws the same pairs.
+    Each within RANDOM_WINDOW of the pick and of the place (default: the standard cycle's),
+    as a vision- or conveyor-fed cell asks for them: every pick a new one.  The same
+    ``seed`` draws the same pairs.
     """
     rng = np.random.default_rng(seed)
-    ends = np.array(standard_cycle(robot))
+    ends = np.array(standard_cycle(robot) if ends is None else ends, dtype=float)
     return [tuple(ends + rng.uniform(-1.0, 1.0, (2, 3)) * RANDOM_WINDOW)
             for _ in range(count)]
 
