@@ -50,7 +50,7 @@ class Rig(Node):
         self.sim_status = self.create_publisher(DiagnosticArray, protocol.SIM_STATUS,
                                                 support.RELIABLE)
         self.planner_status = self.create_publisher(DiagnosticArray, protocol.PLANNER_STATUS,
-                                                    support.RELIABLE)
+                                                    support.HISTORY)  # as the planner
         self.goals = self.create_publisher(PointStamped, protocol.GOAL, support.RELIABLE)
         self.payload = self.create_publisher(Float64, protocol.PAYLOAD_MASS,
                                              support.LATCHED)

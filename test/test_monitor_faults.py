@@ -153,7 +153,7 @@ def test_a_full_disk_is_an_error_then_recording_resumes_in_a_new_bag(
     bag = tmp_path / 'bag'
     ear = Ear(rig)
     trajectories = rig.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
-                                        support.RELIABLE)
+                                        support.HISTORY)
     monitor = start_monitor(rig, rclpy_context, bag)
     rig.spin_until(lambda: trajectories.get_subscription_count(), 'the monitor')
     trajectories.publish(JointTrajectory(points=[JointTrajectoryPoint(
@@ -211,7 +211,7 @@ class CellProbe:
         self.joint_state = None
         self.wrench_stamp = -math.inf  # of the latest base wrench heard
         self.trajectories = rig.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
-                                                 support.RELIABLE)
+                                                 support.HISTORY)
         rig.create_subscription(DiagnosticArray, protocol.SIM_STATUS, self._on_status,
                                 support.RELIABLE)
         rig.create_subscription(JointState, protocol.JOINT_STATES, self._on_joint_state,

@@ -12,6 +12,7 @@ import xml.etree.ElementTree as ElementTree
 
 from delta_balance import protocol
 from delta_balance.model.description import config_directory, GRAVITY
+from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import support
 from delta_balance.nodes.planner_node import object_schedule_message
@@ -21,6 +22,7 @@ from geometry_msgs.msg import WrenchStamped
 import numpy as np
 import pytest
 from rclpy.exceptions import InvalidParameterValueException
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from ros_helpers import hold_message, plan_message, trajectory_message
@@ -339,3 +341,22 @@ def test_a_bad_object_schedule_is_refused_whole(make_probe, robot):
                                'the refusal of the schedule')
     assert refused['reason'].startswith('object schedule: payload')
     assert not any(status['message'] == 'carrying' for status in probe.statuses)
+
+
+def test_a_sim_started_after_a_trajectory_was_published_does_not_execute_it(
+        rclpy_context, make_probe, robot):
+    """The planner keeps its trajectories for a late recorder; the sim's reader takes none."""
+    planner = Node('planner_node', context=rclpy_context)
+    trajectories = planner.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
+                                            support.HISTORY)
+    home = inverse_kinematics(robot, robot.home).tolist()
+    trajectories.publish(hold_message(robot, home, duration=0.05))  # before the sim
+    probe = make_probe()
+    probe.executor.add_node(planner)
+    probe.spin_until(lambda: trajectories.get_subscription_count(), "the sim's reader")
+    trajectories.publish(hold_message(robot, home, duration=0.2))
+    answer = probe.spin_until(lambda: probe.statuses and probe.statuses[0], "the sim's answer")
+    # the one published after it matched is its first: the old one never came
+    assert (answer['message'], answer['trajectory_id']) == ('accepted', 1), answer
+    assert float(answer['duration']) == pytest.approx(0.2)
+    planner.destroy_node()

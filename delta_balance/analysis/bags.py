@@ -1,9 +1,10 @@
 """
 Rosbag2 bags of the node suite, written and read with ``rosbags`` (no rclpy).
 
-The monitor records the CDR bytes exactly as DDS delivered them, stamped with their receive
-time, so that ``ros2 bag play`` and any rosbag2 reader see the messages that were on the
-wire.  The same decoders turn those bytes into numbers live (the monitor) and offline
+The monitor records the CDR bytes as DDS delivered them, stamped with their receive time, so
+that ``ros2 bag play`` and any rosbag2 reader see the messages that were on the wire (of a
+type that rclpy writes with bytes past its last field, those bytes are cut: rosbags refuses
+them).  The same decoders turn those bytes into numbers live (the monitor) and offline
 (``delta-balance analyze``): both feed :mod:`delta_balance.analysis.shaking` identical samples.
 """
 
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 import sqlite3
+import struct
 
 from delta_balance.analysis.records import JointSeries, Status, WrenchSeries
 from delta_balance.errors import DeltaBalanceError
@@ -28,6 +30,10 @@ DISK_ERRORS = (OSError, sqlite3.Error)  # sqlite3: 'database or disk is full' an
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+# Written by rclpy (Fast CDR) with bytes past the last field, more than the 3 of alignment
+# that rosbags reads past: the trajectories and the object schedule.
+TRIMMED_TYPES = frozenset({'trajectory_msgs/msg/JointTrajectory'})
+CDR_HEADER = 4  # bytes of encapsulation before the message
 
 
 class BagError(DeltaBalanceError):
@@ -73,6 +79,8 @@ class BagRecorder:
 
     def write(self, topic, msgtype, data, timestamp):
         """Append serialised ``data`` of ``topic`` (``pkg/msg/Type``) at ``timestamp`` ns."""
+        if msgtype in TRIMMED_TYPES:
+            data = cdr_trimmed(data, msgtype)
         try:
             connection = self._connections.get(topic)
             if connection is None:
@@ -170,6 +178,23 @@ def _connections_of(reader, msgtypes):
                            'which one the robot published is ambiguous')
         chosen += found
     return chosen
+
+
+def cdr_trimmed(data, msgtype):
+    """
+    Return the CDR bytes of ``data`` up to the end of its last field.
+
+    rosbags and rclpy read them alike, field for field; rosbags refuses the bytes that rclpy
+    leaves past the end.  Bytes that do not decode as ``msgtype`` are returned as they came.
+    """
+    msgdef = TYPESTORE.get_msgdef(msgtype)
+    data = bytes(data)
+    decode = msgdef.deserialize_cdr_le if data[1:2] == b'\x01' else msgdef.deserialize_cdr_be
+    try:
+        _, end = decode(data[CDR_HEADER:], 0, msgdef.cls, TYPESTORE)
+    except (struct.error, UnicodeDecodeError, ValueError):
+        return data
+    return data[:CDR_HEADER + end]
 
 
 def receive_seconds(timestamp):

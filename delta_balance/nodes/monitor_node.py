@@ -52,8 +52,10 @@ STREAM_READER = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT
 RECORDED_TOPICS = (
     (protocol.GOAL, PointStamped, support.RELIABLE),
     (protocol.PAYLOAD_MASS, Float64, support.LATCHED),
-    (protocol.JOINT_TRAJECTORY, JointTrajectory, support.RELIABLE),
-    (protocol.PLANNER_STATUS, DiagnosticArray, support.RELIABLE),
+    # The planner's, with the history it keeps: what went out before they matched too.
+    (protocol.JOINT_TRAJECTORY, JointTrajectory, support.HISTORY),
+    (protocol.OBJECT_SCHEDULE, JointTrajectory, support.HISTORY),
+    (protocol.PLANNER_STATUS, DiagnosticArray, support.HISTORY),
     (protocol.JOINT_STATES, JointState, STREAM_READER),
     (protocol.BASE_WRENCH, WrenchStamped, STREAM_READER),
     (protocol.SIM_STATUS, DiagnosticArray, support.RELIABLE),
@@ -78,8 +80,11 @@ PARAMETERS = (
     parameters.Spec('record', True, 'record the topics to a bag (false: metrics only)',
                     read_only=True),
 )
-# Matched before the monitor says it is measuring: a move it cannot hear would be lost.
-HEARD_BEFORE_MEASURING = (protocol.PLANNER_STATUS, protocol.SIM_STATUS)
+# Each matched to a writer before the monitor says it is measuring: the planner's and the
+# sim's topics (the sim's /clock only when it is not real time, so not among them).
+HEARD_BEFORE_MEASURING = (protocol.JOINT_TRAJECTORY, protocol.OBJECT_SCHEDULE,
+                          protocol.PLANNER_STATUS, protocol.JOINT_STATES, protocol.BASE_WRENCH,
+                          protocol.SIM_STATUS, protocol.ROBOT_DESCRIPTION, protocol.MARKERS)
 
 
 class MonitorNode(Node):
@@ -124,9 +129,10 @@ class MonitorNode(Node):
         self._raw_subscriptions = [
             self._subscribe(name, message_type, qos, decoders.get(name))
             for name, message_type, qos in RECORDED_TOPICS]
-        statuses = (protocol.PLANNER_STATUS, protocol.SIM_STATUS)
-        self._statuses = [entry for entry, topic in zip(self._raw_subscriptions, RECORDED_TOPICS)
-                          if topic[0] in statuses]
+        entries = {name: entry for entry, (name, _, _) in zip(self._raw_subscriptions,
+                                                              RECORDED_TOPICS)}
+        self._heard_before_measuring = [entries[name][0] for name in HEARD_BEFORE_MEASURING]
+        self._statuses = [entries[name] for name in (protocol.PLANNER_STATUS, protocol.SIM_STATUS)]
         self.create_timer(CHECK_PERIOD, self._check)
 
     def _open_bag(self):
@@ -168,12 +174,17 @@ class MonitorNode(Node):
             dict(values, **{Key.MEASURING: self.measuring})))
 
     def _check_measuring(self):
-        """Measuring once samples of both streams came and both statuses' senders match."""
+        """
+        Measuring once samples of both streams came and each reader of the planner and sim matched.
+
+        Readers matched to a writer, not writers in the graph: a writer discovered is not
+        yet one whose messages reach this node.
+        """
         heard = not (math.isnan(self._wrench.latest[0]) or math.isnan(self._joints.latest[0]))
-        if heard and all(self.count_publishers(self.resolve_topic_name(name)) > 0
-                         for name in HEARD_BEFORE_MEASURING):
+        if heard and all(subscription.get_publisher_count() > 0
+                         for subscription in self._heard_before_measuring):
             self.measuring = True
-            self.get_logger().info("measuring: the sim's streams and statuses are heard")
+            self.get_logger().info('measuring: every topic of the planner and the sim is heard')
             self._publish_status(self._latest_status[0], self._latest_status[1],
                                  **self._latest_status[2])
 

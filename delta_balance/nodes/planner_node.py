@@ -88,10 +88,11 @@ class PlannerNode(Node):
         # A robot at rest comes back to the same joint positions: their platform position too.
         self._platform_at = functools.lru_cache(maxsize=PLAN_CACHE)(
             lambda alpha: tuple(forward_kinematics(self.robot, np.array(alpha))))
+        # Kept for the monitor's recorder, should it match after they went out.
         self._trajectories = self.create_publisher(JointTrajectory, protocol.JOINT_TRAJECTORY,
-                                                   support.RELIABLE)
+                                                   support.HISTORY)
         self._status = self.create_publisher(DiagnosticArray, protocol.PLANNER_STATUS,
-                                             support.RELIABLE)
+                                             support.HISTORY)
         # The payload first: a payload and a goal ready at the same wake-up run in this order.
         self.create_subscription(Float64, protocol.PAYLOAD_MASS, self._on_payload,
                                  support.LATCHED)
@@ -100,7 +101,7 @@ class PlannerNode(Node):
         self.create_subscription(MultiDOFJointState, protocol.CYCLE, self._on_cycle,
                                  support.RELIABLE)
         self._object_schedule = self.create_publisher(JointTrajectory, protocol.OBJECT_SCHEDULE,
-                                                      support.RELIABLE)
+                                                      support.HISTORY)
         self._cycle_count = 0
         self._cycle_end = None  # (stamp ns, platform position) where the queued cycles end
         self._last_cycle_end = None  # platform position where the last cycles ended
