@@ -7,9 +7,17 @@ status per goal on planner/status (``planned`` with the predictions, or ``refuse
 cycles queued before it end, and gets a ``queued`` status; its moves go out at once,
 stamped to start when the moves before them end, each after its ``planned`` status.  The
 topic contract, the refusals and the one-move-at-a-time policy of goals are in the README.
+
+A plan not in the caches is made in a worker thread, so that the executor stays free and a
+stop ends the node mid-plan; the goals and requests that come meanwhile wait their turn.
 """
 
+from collections import deque, OrderedDict
+from dataclasses import dataclass
 import functools
+import os
+import sys
+import threading
 import time
 
 from delta_balance import protocol
@@ -25,6 +33,7 @@ from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState, MultiDOFJointState
@@ -43,6 +52,10 @@ SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is t
 # goal seen again (same start, goal, duration or budget, payload, profiles, rate) is not
 # planned again.
 PLAN_CACHE = 64
+# Goals and requests kept while one is planned, as the goal and cycle readers keep (depth 10):
+# of a burst, the oldest are dropped unanswered.
+WAITING = 10
+STOP_ACK_TIMEOUT = 0.5  # s for the answer to a request that a stop interrupted to be acked
 PARAMETERS = (
     parameters.ROBOT_CONFIG,
     parameters.Spec('profile', 'com_bangbang', 'how goals are planned', choices=PROFILES),
@@ -69,6 +82,39 @@ class NotReady(DeltaBalanceError):
     """The cell cannot take a move now (no current state, no sim, busy): try again later."""
 
 
+class RecentPlans:
+    """The latest plans by everything they depend on: a cell repeats its moves."""
+
+    def __init__(self, size):
+        self._size = size
+        self._plans = OrderedDict()
+
+    def get(self, key):
+        """Return the plan of ``key`` (None if not kept), now the most recent."""
+        plan = self._plans.get(key)
+        if plan is not None:
+            self._plans.move_to_end(key)
+        return plan
+
+    def put(self, key, plan):
+        self._plans[key] = plan
+        self._plans.move_to_end(key)
+        if len(self._plans) > self._size:
+            self._plans.popitem(last=False)
+
+
+@dataclass
+class Planning:
+    """A plan being made in the worker, and what the executor does with it when it is."""
+
+    plans: RecentPlans
+    key: tuple
+    then: object  # then(plan), in the executor
+    refuse: object  # refuse(error), in the executor
+    plan: object = None
+    error: Exception = None
+
+
 class PlannerNode(Node):
     """Goals in, trajectories and one status per goal out; the planning is the library's."""
 
@@ -83,8 +129,11 @@ class PlannerNode(Node):
         self._in_flight = None  # the sim's trajectory_id of the move sent ('' until accepted)
         self._in_flight_deadline = 0.0  # time.monotonic() after which it is given up on
         self._goal_count = 0
-        self._plans = functools.lru_cache(maxsize=PLAN_CACHE)(self._plan)
-        self._requests = functools.lru_cache(maxsize=REQUEST_CACHE_SIZE)(self._plan_request)
+        self._plans = RecentPlans(PLAN_CACHE)
+        self._requests = RecentPlans(REQUEST_CACHE_SIZE)
+        self._planning = None  # the Planning in the worker, if any
+        self._waiting = deque(maxlen=WAITING)  # (handler, message) taken while it plans
+        self._planned = self.create_guard_condition(self._on_planned)
         # A robot at rest comes back to the same joint positions: their platform position too.
         self._platform_at = functools.lru_cache(maxsize=PLAN_CACHE)(
             lambda alpha: tuple(forward_kinematics(self.robot, np.array(alpha))))
@@ -96,9 +145,11 @@ class PlannerNode(Node):
         # The payload first: a payload and a goal ready at the same wake-up run in this order.
         self.create_subscription(Float64, protocol.PAYLOAD_MASS, self._on_payload,
                                  support.LATCHED)
-        self.create_subscription(PointStamped, protocol.GOAL, self._on_goal,
+        self.create_subscription(PointStamped, protocol.GOAL,
+                                 functools.partial(self._in_turn, self._on_goal),
                                  support.RELIABLE)
-        self.create_subscription(MultiDOFJointState, protocol.CYCLE, self._on_cycle,
+        self.create_subscription(MultiDOFJointState, protocol.CYCLE,
+                                 functools.partial(self._in_turn, self._on_cycle),
                                  support.RELIABLE)
         self._object_schedule = self.create_publisher(JointTrajectory, protocol.OBJECT_SCHEDULE,
                                                       support.HISTORY)
@@ -121,6 +172,61 @@ class PlannerNode(Node):
 
     def _parameter(self, name):
         return self.get_parameter(name).value
+
+    def destroy_node(self):
+        """Answer the request that a stop interrupts as refused, transient, then stop."""
+        planning, self._planning = self._planning, None
+        if planning is not None and self.context.ok():
+            planning.refuse(NotReady('the planner stopped while it planned this'))
+            self._status.wait_for_all_acked(Duration(seconds=STOP_ACK_TIMEOUT))
+        super().destroy_node()
+
+    def _in_turn(self, handler, message):
+        """Handle a goal or request now, or after the one being planned (in order)."""
+        if self._planning is None:
+            handler(message)
+        else:
+            self._waiting.append((handler, message))
+
+    def _plan_then(self, plans, plan, key, then, refuse):
+        """
+        Call ``then(plan(*key))``, from ``plans`` at once or planned in the worker.
+
+        A daemon thread: a stop does not wait for it, since a thread inside numpy or HiGHS
+        cannot be interrupted; a child process would need the robot and the caches sent over.
+        """
+        kept = plans.get(key)
+        if kept is not None:
+            then(kept)
+            return
+        planning = Planning(plans, key, then, refuse)
+        self._planning = planning
+        threading.Thread(target=self._plan_in_worker, args=(planning, plan), name='planning',
+                         daemon=True).start()
+
+    def _plan_in_worker(self, planning, plan):
+        try:
+            planning.plan = plan(*planning.key)
+        except Exception as error:  # handed to the executor's thread, raised there if a bug
+            planning.error = error
+        if self._planning is planning:  # not stopped meanwhile
+            self._planned.trigger()
+
+    def _on_planned(self):
+        """Publish the plan just made (or refuse it), then take the goals that waited."""
+        planning, self._planning = self._planning, None
+        if planning is None:
+            return
+        if isinstance(planning.error, DeltaBalanceError):
+            planning.refuse(planning.error)
+        elif planning.error is not None:
+            raise planning.error
+        else:
+            planning.plans.put(planning.key, planning.plan)
+            planning.then(planning.plan)
+        while self._planning is None and self._waiting:
+            handler, message = self._waiting.popleft()
+            handler(message)
 
     def _on_payload(self, message):
         try:
@@ -159,13 +265,21 @@ class PlannerNode(Node):
                 raise DeltaBalanceError(f'goal frame {message.header.frame_id!r} is not {frame!r}')
             values['start'] = self._start()
             self._check_ready()
-            duration, trajectory, planned = self._plans(
-                values['start'], tuple(goal), duration, budget or None, self._payload,
-                profile, self._parameter('baseline_profile'), self._parameter('sample_rate'))
         except DeltaBalanceError as error:
-            values['shortest_duration'] = getattr(error, 'shortest_duration', None)
-            self._refuse(f'goal {self._goal_count}', error, values)
+            self._refuse_goal(values, error)
             return
+        key = (values['start'], tuple(goal), duration, budget or None, self._payload, profile,
+               self._parameter('baseline_profile'), self._parameter('sample_rate'))
+        self._plan_then(self._plans, self._plan, key,
+                        functools.partial(self._publish_goal, values),
+                        functools.partial(self._refuse_goal, values))
+
+    def _refuse_goal(self, values, error):
+        values['shortest_duration'] = getattr(error, 'shortest_duration', None)
+        self._refuse(f'goal {values["goal_id"]}', error, values)
+
+    def _publish_goal(self, values, plan):
+        duration, trajectory, planned = plan
         values.update(planned)
         # The status goes first: whoever sees the robot react has already seen the plan.
         self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
@@ -198,14 +312,21 @@ class PlannerNode(Node):
                 raise DeltaBalanceError('cycles are planned to a shaking-force budget: set the '
                                         'parameter max_shaking_force (N) > 0')
             self._follow_cycles()
-            end_ns, start = self._cycle_end or (0, self._cycle_start())
-            request = self._requests(tuple(np.round(start, 12)), pick, place, lift,
-                                     object_mass, budget, profile, self._payload,
-                                     self._parameter('dwell'),
-                                     self._parameter('sample_rate'))
+            start = self._cycle_start() if self._cycle_end is None else self._cycle_end[1]
         except DeltaBalanceError as error:
-            self._refuse(f'cycle request {self._cycle_count}', error, values)
+            self._refuse_cycle(values, error)
             return
+        key = (tuple(np.round(start, 12)), pick, place, lift, object_mass, budget, profile,
+               self._payload, self._parameter('dwell'), self._parameter('sample_rate'))
+        self._plan_then(self._requests, self._plan_request, key,
+                        functools.partial(self._queue_cycle, values),
+                        functools.partial(self._refuse_cycle, values))
+
+    def _refuse_cycle(self, values, error):
+        self._refuse(f'cycle request {values[Key.CYCLE_ID]}', error, values)
+
+    def _queue_cycle(self, values, request):
+        """Queue a planned request's moves after those queued before, and say when."""
         # Without a gap if the planning kept up; the moves queued before run on regardless.
         # By the sim's clock, which runs behind the wall clock on a loaded machine.
         self._follow_cycles()  # planning may have taken a while
@@ -396,6 +517,12 @@ def object_schedule_message(start_ns, changes):
 
 def main(argv=None):
     support.run_node(PlannerNode, __doc__.strip().splitlines()[0], argv)
+    # The node is destroyed and its context shut down.  A plan that a stop left in the
+    # worker must not meet the interpreter's exit: HiGHS's threads abort the process when
+    # its statics are destroyed under them, so the process ends here, its output flushed.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 if __name__ == '__main__':

@@ -7,6 +7,7 @@ The topic names and the status vocabulary are :mod:`delta_balance.protocol`'s.
 import argparse
 import signal
 import sys
+import threading
 
 from builtin_interfaces.msg import Duration, Time
 from delta_balance.protocol import FALSE, NAMESPACE, TRUE
@@ -123,18 +124,17 @@ def run_node(node_class, description, argv=None):
     A start-up parameter that the node refuses ends it with a one-line error and status 2,
     as a wrong command-line argument does.
 
-    Follows ros2/demos: spin, catch KeyboardInterrupt / ExternalShutdownException, destroy
-    the node, try_shutdown.  SIGTERM takes the same clean path as SIGINT through the
-    handlers that ``rclpy.init`` installs (Jazzy: both signals); a Python-level handler
-    would not run while the executor waits in C, so an idle node would never stop.
-
-    rclpy 7.1's handler shuts the context down but now and then fails to wake an executor
-    that is entering its wait (see the README's node notes): the wait is bounded by
-    SHUTDOWN_POLL, so the loop sees the shutdown then.
+    SIGINT and SIGTERM set a flag that the loop reads between callbacks (Python handlers,
+    not rclpy's): each wait is bounded by SHUTDOWN_POLL, so the handler runs and the loop
+    ends within it.  The node is then destroyed with its context still up, so that it can
+    still answer (the planner refuses the request that the stop interrupted), and the
+    context is shut down last.  rclpy 7.1's handlers shut the context down from C, before a
+    node could publish, and now and then failed to wake an executor entering its wait.
     """
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
     argv = sys.argv if argv is None else argv
@@ -143,27 +143,24 @@ def run_node(node_class, description, argv=None):
         epilog=f'ROS arguments follow --ros-args, e.g. --ros-args --params-file '
                f'config/{node_class.EXECUTABLE}.yaml -r __ns:={NAMESPACE}')
     parser.parse_args(remove_ros_args(argv)[1:])
-    # rclpy's SIGINT handler shuts the context down (spin then ends between callbacks) and
-    # chains to the handler it replaces: Python's would raise KeyboardInterrupt anywhere,
-    # in the middle of a bag record too.  Ignored, the signal only takes rclpy's clean path.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    rclpy.init(args=with_default_namespace(argv))
+    # A flag, not Python's KeyboardInterrupt, which would stop a callback anywhere (in the
+    # middle of a bag record too).
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    rclpy.init(args=with_default_namespace(argv),
+               signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = node_class()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while executor.context.ok():
+        while executor.context.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=SHUTDOWN_POLL)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     except ParameterException as error:  # a bad start-up parameter: one line, status 2
         parser.exit(2, f'{parser.prog}: error: {error}\n')
-    except RuntimeError:
-        # rclpy 7.1 shuts the context down from its signal handler while the executor may
-        # be building a wait set on it: that RCLError is the signal too, not a failure.
-        if rclpy.ok():
-            raise
     finally:
         if node is not None:
             node.destroy_node()
