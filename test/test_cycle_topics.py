@@ -79,11 +79,16 @@ def test_a_hundred_cycles_run_without_gaps_every_move_measured(cell, robot):
                               timeout=ANSWER_TIMEOUT)
     assert len(report.requests) == CYCLES
     assert all(request['message'] == Event.QUEUED for request in report.requests)
-    # every move measured, none cut short; each peak within the budget (+0.5 %)
+    # every move measured, none cut short; the force on the frame planned within the budget
+    # (+0.5 %), the shaking force on the sim's force plate as planned (+0.5 %)
     assert len(report.moves) == sum(int(request[Key.MOVES]) for request in report.requests)
     assert all(move[Key.INTERRUPTED] == 'false' and int(move[Key.SAMPLES]) > 100
                for move in report.moves)
-    assert report.figure(Key.PEAK_FORCE) <= 1.005 * BUDGET
+    assert report.figure(Key.PREDICTED + Key.FRAME_FORCE, report.requests) <= 1.005 * BUDGET, \
+        [(request[Key.CYCLE_ID], request[Key.PREDICTED + Key.FRAME_FORCE])
+         for request in report.requests]
+    assert report.figure(Key.PEAK_FORCE) <= 1.005 * report.figure(Key.PREDICTED_PEAK_FORCE,
+                                                                  report.requests)
     # every steady cycle as planned, within 3 %, and so their mean (the report says why not)
     planned_periods, measured_periods = report.periods
     assert report.worst_cycle_time_error <= 0.03, (report.lines(), [
@@ -117,6 +122,7 @@ def test_every_pick_a_new_one_runs_without_a_gap(cell, robot):
     assert report.idle_time <= 1e-3 * (RANDOM_PICKS - 1), report.lines()
     assert len(report.moves) == sum(int(request[Key.MOVES]) for request in report.requests)
     assert all(move[Key.INTERRUPTED] == 'false' for move in report.moves)
+    assert report.figure(Key.PREDICTED + Key.FRAME_FORCE, report.requests) <= 1.005 * BUDGET
     assert report.measured_cycle_time == pytest.approx(report.planned_cycle_time, rel=0.03), \
         report.lines()
     assert len(report.answer_times) == RANDOM_PICKS

@@ -169,18 +169,25 @@ def test_the_standard_cycle_runs_faster_than_the_segments_timed_to_a_rigid_budge
 
 def test_the_compliant_simulator_keeps_the_budget_and_the_frame_still(robot):
     """
-    Newton's law on the simulator: one com_shaped period from rest on PyBullet's frame.
+    Newton's law on the simulator: the steady com_shaped cycle on PyBullet's frame.
 
-    The model is an upper bound where a segment meets the next: there the plan's force steps
-    within a sample, which the base's acceleration follows at once and the servo does not.
+    The last of SIM_PERIODS from rest, as `cycle --sim` measures it (the start from rest has
+    died out), against the model's force on the frame over the same periods.  The model is
+    an upper bound where a segment meets the next: there the plan's force steps within a
+    sample, which the base's acceleration follows at once and the servo does not.
     """
+    from delta_balance.commands.cycle import SIM_PERIODS
+    from delta_balance.planning.cycle import shaking_timeline
     from delta_balance.sim.cycle import simulate_cycle
 
     cycle = plan_cycle(robot, *standard_cycle(robot), LIFT, OBJECT, FORCE, 'com_shaped')
-    run = simulate_cycle(robot, cycle, frame=robot.frame)
-    predicted = frame_force(robot.frame, cycle.timed_plans(1), cycle.cycle_time)
-    assert predicted * 0.95 <= run.peak_shaking_force <= predicted * 1.005
-    assert run.peak_shaking_force <= FORCE * 1.02
+    run = simulate_cycle(robot, cycle, frame=robot.frame, periods=SIM_PERIODS)
+    t, force, mass = shaking_timeline(cycle.timed_plans(SIM_PERIODS),
+                                      SIM_PERIODS * cycle.cycle_time)
+    model = np.linalg.norm(frame_reaction(robot.frame, t, force, mass), axis=1)
+    predicted = model[t >= (SIM_PERIODS - 1) * cycle.cycle_time].max()
+    assert predicted <= FORCE * (1 + FRAME_MARGIN)
+    assert predicted * 0.97 <= run.peak_shaking_force <= predicted * 1.01
     assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
 
 

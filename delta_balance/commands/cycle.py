@@ -21,6 +21,9 @@ from delta_balance.planning.cycle import (CLEARANCE, DWELL, plan_cycle, ROW_NOTE
 from delta_balance.planning.shaped_rows import shaped_modes
 import numpy as np
 
+# The simulator measures the last of this many periods from rest: the steady cycle, the
+# frame ringing from the periods before (a plan's start from rest has died out by then).
+SIM_PERIODS = 4
 # (title, key, width, format) of each column; residuals and sim columns may be None
 COLUMNS = (('profile', 'profile', 19, ''), ('motion s', 'motion_time', 8, '.4f'),
            ('settle s', 'settle_time', 8, '.4f'), ('cycle s', 'cycle_time', 7, '.4f'),
@@ -74,7 +77,7 @@ def run(args):
             print(f'simulating {cycle.row} ({index + 1}/{len(cycles)}, '
                   f'{cycle.cycle_time:.3f} s of cycle)...', file=sys.stderr, flush=True)
             measured = simulate_cycle(robot, cycle, rate=args.rate,
-                                      frame=getattr(robot, 'frame', None))
+                                      frame=getattr(robot, 'frame', None), periods=SIM_PERIODS)
             row.update(sim_cycle_time=measured.cycle_time,
                        sim_peak_shaking_force=measured.peak_shaking_force,
                        sim_worst_residual=measured.worst_residual)

@@ -254,14 +254,14 @@ def _hold_steps(t, load, lam):
     # a few distinct steps (a plan's, or plans joined): each one's phi once
     distinct, which = np.unique(np.round(step / step.max(), 12), return_inverse=True)
     if distinct[-1] - distinct[0] <= _EVEN_STEPS:
-        distinct, which = distinct[:1], np.zeros(len(step), dtype=int)
-    step = (distinct * step.max())[:, None]
+        which = np.zeros(len(step), dtype=int)
+    step = (np.bincount(which, step) / np.bincount(which))[:, None]  # each group's mean
     z = lam * step
     expm1 = np.expm1(z)
     phi2 = (z * expm1 + z - expm1) / z ** 2
     load = load.astype(complex)  # one cast, not one per product
     steps = load[1:] * (step * (expm1 / z - phi2))[which] + load[:-1] * (step * phi2)[which]
-    return steps, (expm1 + 1.0)[which] if len(distinct) > 1 else np.broadcast_to(
+    return steps, (expm1 + 1.0)[which] if len(step) > 1 else np.broadcast_to(
         expm1 + 1.0, steps.shape)
 
 

@@ -13,7 +13,7 @@ stop ends the node mid-plan; the goals and requests that come meanwhile wait the
 """
 
 from collections import deque, OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import functools
 import os
 import sys
@@ -24,10 +24,12 @@ from delta_balance import protocol
 from delta_balance.analysis.shaking import frame_keys
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
+from delta_balance.model.frame_response import FrameState, free_response
 from delta_balance.model.kinematics import forward_kinematics
 from delta_balance.nodes import parameters, support
 from delta_balance.nodes.cycle_request import read_cycle_message
-from delta_balance.planning.cycle import DWELL, plan_pick_place
+from delta_balance.planning.cycle import (DWELL, frame_force, FRAME_ROWS, pick_place_timeline,
+                                          plan_pick_place)
 from delta_balance.planning.planner import plan_move, PROFILES
 from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -46,8 +48,17 @@ IN_FLIGHT_GRACE = 5.0
 # s from planning a cycle request to its first move's stamp, at the earliest: time for the
 # trajectory to reach the sim, so that the stamp holds.
 CYCLE_LEAD = 0.1
+# s more for a request to an idle robot, planned on the ringing at its start: the planning's
+# time, so that it starts when it was planned to.
+PLANNING_ALLOWANCE = 0.3
 REQUEST_CACHE_SIZE = 32  # pick and places planned before, whose plans are kept
 SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is there
+# The frame's ringing that a request is planned with, rounded to RINGING_DECIMALS (in m,
+# and in m/s over RINGING_RATE): far below any residual tolerance, so that a request repeated
+# on the same ringing is the same request.
+RINGING_DECIMALS = 10
+RINGING_RATE = 1e3
+RINGING_MEMORY = 10.0  # s after the last cycle ended: the frame is at rest again
 # Planned goals kept with their trajectory and status keys: a cell repeats its moves, and a
 # goal seen again (same start, goal, duration or budget, payload, profiles, rate) is not
 # planned again.
@@ -156,6 +167,7 @@ class PlannerNode(Node):
         self._cycle_count = 0
         self._cycle_end = None  # (stamp ns, platform position) where the queued cycles end
         self._last_cycle_end = None  # platform position where the last cycles ended
+        self._frame_end = None  # (stamp ns, FrameState) of the frame as the last cycle ended
         self._joint_states = self.create_subscription(
             JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST,
             callback_group=support.ReadOnDemand())  # the latest, read when a goal comes
@@ -316,32 +328,51 @@ class PlannerNode(Node):
         except DeltaBalanceError as error:
             self._refuse_cycle(values, error)
             return
+        # planned on the ringing the frame will have at its start: the chain's end, or soon
+        start_ns = self._cycle_end[0] if self._cycle_end is not None else self._sim_now_ns() \
+            + round((CYCLE_LEAD + PLANNING_ALLOWANCE) * support.NANOSECONDS)
+        ringing = _ringing_key(self._ringing_at(start_ns)) if profile in FRAME_ROWS else None
         key = (tuple(np.round(start, 12)), pick, place, lift, object_mass, budget, profile,
-               self._payload, self._parameter('dwell'), self._parameter('sample_rate'))
+               self._payload, self._parameter('dwell'), self._parameter('sample_rate'),
+               ringing)
         self._plan_then(self._requests, self._plan_request, key,
-                        functools.partial(self._queue_cycle, values),
+                        functools.partial(self._queue_cycle, values, start_ns),
                         functools.partial(self._refuse_cycle, values))
 
     def _refuse_cycle(self, values, error):
         self._refuse(f'cycle request {values[Key.CYCLE_ID]}', error, values)
 
-    def _queue_cycle(self, values, request):
-        """Queue a planned request's moves after those queued before, and say when."""
+    def _queue_cycle(self, values, planned_ns, request):
+        """
+        Queue a planned request's moves after those queued before, and say when.
+
+        At ``planned_ns``, the start it was planned for, unless the planning did not keep up.
+        """
         # Without a gap if the planning kept up; the moves queued before run on regardless.
         # By the sim's clock, which runs behind the wall clock on a loaded machine.
         self._follow_cycles()  # planning may have taken a while
         end_ns = self._cycle_end[0] if self._cycle_end is not None else 0
-        start_ns = max(end_ns, self._sim_now_ns() + round(CYCLE_LEAD * support.NANOSECONDS))
+        start_ns = max(end_ns, planned_ns,
+                       self._sim_now_ns() + round(CYCLE_LEAD * support.NANOSECONDS))
         self._cycle_end = (start_ns + round(request.duration * support.NANOSECONDS),
                            request.to_place.plan.platform_positions[-1])
         self._last_cycle_end = self._cycle_end[1]
+        frame_force_now = request.frame_force
+        if self.robot.frame is not None:
+            # what the frame rings with at the actual start (the plan's, when chained)
+            ringing = self._ringing_at(start_ns)
+            if request.ringing is not None and start_ns != planned_ns:
+                frame_force_now = frame_force(self.robot.frame,
+                                              *pick_place_timeline(request, 1), ringing)
+            self._frame_end = (self._cycle_end[0], replace(request, ringing=ringing)
+                               .ringing_at_end(self.robot.frame))
         values.update(**{Key.START_TIME: start_ns / support.NANOSECONDS,
                          Key.DURATION: request.duration, Key.MOVES: len(request.moves),
                          Key.ATTACH_TIME: start_ns / support.NANOSECONDS + request.attach_time,
                          Key.RELEASE_TIME: start_ns / support.NANOSECONDS + request.release_time,
                          Key.PREDICTED_PEAK_FORCE: request.peak_shaking_force,
                          Key.RIGID_BUDGET: request.budget,
-                         Key.PREDICTED + Key.FRAME_FORCE: request.frame_force})
+                         Key.PREDICTED + Key.FRAME_FORCE: frame_force_now})
         residuals = [move.settling.residual for _, _, move in request.moves
                      if move.settling.residual is not None]
         if residuals:
@@ -351,7 +382,20 @@ class PlannerNode(Node):
 
     def _plan_request(self, start, *request):
         """Plan a pick and place; a cell repeats its requests, so the same one is reused."""
-        return plan_pick_place(self.robot, start, *request)
+        *request, ringing = request
+        ringing = None if ringing is None else FrameState(
+            np.array(ringing[0]), np.array(ringing[1]) * RINGING_RATE)
+        return plan_pick_place(self.robot, start, *request, ringing=ringing)
+
+    def _ringing_at(self, stamp_ns):
+        """Return the frame's ringing at ``stamp_ns``, free since the last cycle ended, or None."""
+        if self._frame_end is None or self.robot.frame is None:
+            return None
+        end_ns, state = self._frame_end
+        since = max(0, stamp_ns - end_ns) / support.NANOSECONDS
+        if since > RINGING_MEMORY:
+            return None
+        return free_response(self.robot.frame, [0.0, since], state).end_state if since else state
 
     def _cycle_start(self):
         """
@@ -484,6 +528,14 @@ def predictions(robot, plan):
         values.update({Key.PREDICTED + key: value for key, value in
                        frame_keys(robot.frame, plan.t, plan.shaking_force).items()})
     return values
+
+
+def _ringing_key(state):
+    """Return a FrameState as a cache key: displacements, and velocities / RINGING_RATE."""
+    if state is None:
+        return None
+    return tuple(tuple(np.round(values, RINGING_DECIMALS).tolist())
+                 for values in (state.displacements, state.velocities / RINGING_RATE))
 
 
 def trajectory_message(plan):

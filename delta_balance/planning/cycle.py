@@ -35,6 +35,9 @@ CLEARANCE = 0.005  # m the blended arch may stray from the gate path
 JERK = 2000.0  # m/s^3, the jerk limit of the jerk-limited Ruckig row
 BUDGET_TOLERANCE = 1e-4  # relative: how close to the budget the frame's force is planned
 LOAD_STEP = 1e-6  # s over which the force on the frame falls to 0 after a move, rises before
+# Rounds of a frame row's steady cycle: the carry planned on the ringing the way back leaves,
+# the way back on the carry's; the ringing one leaves the other changes little after two.
+STEADY_ITERATIONS = 2
 # The standard cycle: pick and place ACROSS apart on either side of home, over LIFT, with an
 # object of OBJECT_MASS, to a shaking-force BUDGET.
 ACROSS, LIFT, OBJECT_MASS, BUDGET = 0.305, 0.025, 2.0, 1000.0  # m, m, kg, N
@@ -299,16 +302,16 @@ def frame_force(frame, timed_plans, end, ringing=None):
     LOAD_STEP) and the frame rings on.  ``timed_plans`` are (start s, Plan), in order; the
     frame starts at rest at 0, or in the FrameState ``ringing``.
     """
-    return peak_magnitude(frame_reaction(frame, *_timeline(timed_plans, end), ringing))
+    return peak_magnitude(frame_reaction(frame, *shaking_timeline(timed_plans, end), ringing))
 
 
 def ringing_after(frame, timed_plans, end, ringing=None):
     """Return the FrameState of ``frame`` at ``end`` s after the plans of :func:`frame_force`."""
-    t, force, _ = _timeline(timed_plans, end)
+    t, force, _ = shaking_timeline(timed_plans, end)
     return modal_response(frame, t, force, ringing).end_state
 
 
-def _timeline(timed_plans, end):
+def shaking_timeline(timed_plans, end):
     """Return the times t (N,), shaking force (N, 3) and moving mass (N,) of timed plans."""
     t, force, mass, clock = [], [], [], 0.0
     zero = np.zeros((2, 3))
@@ -326,7 +329,7 @@ def _timeline(timed_plans, end):
         force.append(zero)
         mass.append(mass[-1][:2])
     t = np.concatenate(t)
-    keep = np.concatenate([[True], np.diff(t) > 0.0])  # where plans meet, the later sample
+    keep = np.concatenate([np.diff(t) > 0.0, [True]])  # where plans meet, the later sample
     return t[keep], np.concatenate(force)[keep], np.concatenate(mass)[keep]
 
 
@@ -396,9 +399,15 @@ def plan_cycle(robot, pick, place, lift, object_mass, max_shaking_force, row='co
         carry = plan_arch(robot, arch, object_mass, budget, **options)
         into_back = _ringing_into_next(robot.frame, carry, dwell)
         back = plan_arch(robot, arch.backwards(), 0.0, budget, **options, ringing=into_back)
-        if row in FRAME_ROWS and robot.frame is not None:  # the ringing a cycle repeats with
-            carry = plan_arch(robot, arch, object_mass, budget, **options,
-                              ringing=_ringing_into_next(robot.frame, back, dwell, into_back))
+        if row in FRAME_ROWS and robot.frame is not None:
+            # each arch on the ringing the other leaves it, as the cycle repeats
+            for _ in range(STEADY_ITERATIONS):
+                into_carry = _ringing_into_next(robot.frame, back, dwell, into_back)
+                carry = plan_arch(robot, arch, object_mass, budget, **options,
+                                  ringing=into_carry)
+                into_back = _ringing_into_next(robot.frame, carry, dwell, into_carry)
+                back = plan_arch(robot, arch.backwards(), 0.0, budget, **options,
+                                 ringing=into_back)
         cycle = Cycle(row, float(dwell), force, carry, back, budget=budget)
         if robot.frame is None:
             return cycle

@@ -10,7 +10,7 @@ residual vibration: the measured cycle time waits for whichever is later, the pl
 settling or the platform.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 from delta_balance.model.description import GRAVITY
@@ -73,11 +73,18 @@ class CycleRun:
         return max(residuals) if residuals else None
 
 
-def simulate_cycle(robot, cycle, rate=1000.0, frame=None):
-    """Run one period of ``cycle`` (from the pick, at rest) on ``robot``; see the module doc."""
-    stages = cycle.stages()
+def simulate_cycle(robot, cycle, rate=1000.0, frame=None, periods=1):
+    """
+    Run ``periods`` periods of ``cycle`` from the pick, at rest, on ``robot``: the last one's.
+
+    The run's force, times (from the last period's start) and arrivals are those of the last
+    period: with two, the steady cycle on the frame's ringing, as a cell repeats it.  See
+    the module doc.
+    """
+    stages = tuple(replace(stage, start=stage.start + period * cycle.cycle_time)
+                   for period in range(periods) for stage in cycle.stages())
     trajectory = _joint_trajectory(robot, stages)
-    steps = math.ceil((cycle.cycle_time + ARRIVAL_TAIL) * rate - 1e-9)
+    steps = math.ceil((periods * cycle.cycle_time + ARRIVAL_TAIL) * rate - 1e-9)
     commands = trajectory.sample(np.arange(steps + 1) / rate)[0]
     velocity_commands = np.diff(commands, axis=0) * rate
     loads = {}
@@ -97,11 +104,13 @@ def simulate_cycle(robot, cycle, rate=1000.0, frame=None):
             platform.append(state.platform_position)
             displacements.append(state.frame_displacement)
         modes = None if sim.frame is None else sim.frame.modes
-    t = np.arange(steps) / rate
+    last = round((periods - 1) * cycle.cycle_time * rate)
+    t = np.arange(steps - last) / rate
     arrivals = tuple(_arrival(name, stages, np.array(platform), np.array(displacements), modes,
                               rate)
                      for name in ('place', 'pick'))
-    return CycleRun(cycle, t, np.array(forces), np.array(payloads), arrivals)
+    arrivals = tuple(replace(arrival, time=arrival.time - last / rate) for arrival in arrivals)
+    return CycleRun(cycle, t, np.array(forces)[last:], np.array(payloads)[last:], arrivals)
 
 
 def _joint_trajectory(robot, stages):
