@@ -7,7 +7,6 @@ the object carried exactly between the pick and the place; 30 requests, each a n
 place, run without a gap too.
 """
 
-import json
 import os
 
 from delta_balance.commands.demo import NodeProcesses, NODES
@@ -117,7 +116,8 @@ def test_every_pick_a_new_one_runs_without_a_gap(cell, robot):
     assert all(request['message'] == Event.QUEUED for request in report.requests)
     # each request is the one asked for: its moves end at its place
     for request, (_, place) in zip(report.requests, ends):
-        np.testing.assert_allclose(json.loads(request['place']), place, atol=1e-9)
+        np.testing.assert_allclose(np.array(request['place'].split(','), dtype=float), place,
+                                   atol=1e-9)
     # no gap in the chain: the sim idles at most 1 ms a cycle between a request and the next
     assert report.idle_time <= 1e-3 * (RANDOM_PICKS - 1), report.lines()
     assert len(report.moves) == sum(int(request[Key.MOVES]) for request in report.requests)

@@ -6,13 +6,14 @@ from delta_balance import PlanningError
 from delta_balance.model.frame import FrameMode
 from delta_balance.model.frame_response import (frame_figures, frame_reaction,
                                                 frame_reaction_basis, FrameState,
-                                                free_response, modal_response)
+                                                free_force_bound, free_response,
+                                                modal_response)
 from delta_balance.planning.arch import make_arch
 from delta_balance.planning.cycle import (frame_force, FRAME_MARGIN, pick_place_timeline,
                                           plan_cycle, plan_pick_place, ringing_after,
                                           standard_cycle)
 from delta_balance.planning.planner import check_limits, join_plans
-from delta_balance.planning.shaped_arch import shaped_arch
+from delta_balance.planning.shaped_arch import SERVO_MARGIN, shaped_arch
 import numpy as np
 import pytest
 
@@ -112,7 +113,7 @@ def test_without_modes_to_shape_the_law_is_the_bangbang(robot, arch):
         length = np.linalg.norm(plan.com_positions[-1] - plan.com_positions[0])
         bangbang = 2.0 * np.sqrt(plan.moving_mass * length / FORCE)
         assert bangbang <= plan.duration <= bangbang * 1.05
-        assert plan.peak_shaking_force == pytest.approx(FORCE, rel=2e-3)
+        assert plan.peak_shaking_force == pytest.approx(FORCE * (1 - SERVO_MARGIN), rel=2e-3)
 
 
 def test_the_ringing_it_starts_with_counts(robot, arch, carry):
@@ -187,7 +188,9 @@ def test_the_compliant_simulator_keeps_the_budget_and_the_frame_still(robot):
     model = np.linalg.norm(frame_reaction(robot.frame, t, force, mass), axis=1)
     predicted = model[t >= (SIM_PERIODS - 1) * cycle.cycle_time].max()
     assert predicted <= FORCE * (1 + FRAME_MARGIN)
-    assert predicted * 0.97 <= run.peak_shaking_force <= predicted * 1.01
+    # the simulator's modes ring a little more at 60 Hz than the model's (its step's forced
+    # gain), and its servo lags where sigma'' turns fast
+    assert predicted * 0.97 <= run.peak_shaking_force <= predicted * 1.025
     assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
 
 
@@ -202,3 +205,18 @@ def test_an_arch_on_a_frame_mode_of_any_direction(robot, arch):
         'frame_worst_residual_amplitude'] <= frame.residual_tolerance * (1 + 1e-6)
     assert np.linalg.norm(frame_reaction(frame, joined.t, joined.shaking_force,
                                          joined.moving_mass), axis=1).max() <= FORCE * 1.005
+
+
+def test_the_free_ringing_force_bound_holds_and_is_tight(robot):
+    """The push of a freely ringing frame on a robot at rest: its bound against frame_reaction."""
+    frame = robot.frame
+    for state in (FrameState(np.array([4e-5, 0.0, 0.0]), np.zeros(3)),
+                  FrameState(np.zeros(3), np.array([0.0, 0.0, 3e-3])),
+                  FrameState(np.array([2e-5, 1e-5, -1e-5]), np.array([1e-3, -2e-3, 4e-3]))):
+        t = np.linspace(0.0, 0.2, 2001)
+        push = np.linalg.norm(frame_reaction(frame, t, np.zeros((len(t), 3)), 27.5, state),
+                              axis=1)
+        bound = free_force_bound(frame, state, 27.5)
+        assert push.max() <= bound
+        if np.count_nonzero(state.displacements) + np.count_nonzero(state.velocities) == 1:
+            assert push.max() >= 0.9 * bound  # one mode: the bound is its peak

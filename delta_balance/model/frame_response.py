@@ -170,6 +170,19 @@ def free_vibration_peak(displacement, velocity, omega, damping):
     return _free_peak(velocity - lam.conjugate() * displacement, lam)
 
 
+def free_force_bound(frame, state, riding_mass):
+    """
+    Bound (N) of the force on ``frame`` of its free vibration from the FrameState ``state``.
+
+    A robot of ``riding_mass`` M (kg) at rest on the base pushes on it by -M a, and each
+    mode's |x''| <= w^2 A (1 + 2 zeta) with A its free amplitude.
+    """
+    omega, damping, _, _ = _mode_arrays(frame)
+    amplitudes = residual_amplitude(np.asarray(state.displacements),
+                                    np.asarray(state.velocities), omega, damping)
+    return float(riding_mass * np.sum(omega ** 2 * amplitudes * (1.0 + 2.0 * damping)))
+
+
 def settling_time(amplitude, omega, damping, tolerance):
     """
     Time (s) for the envelope A e^(-zeta w t) to fall below ``tolerance`` for good.

@@ -24,8 +24,9 @@ from delta_balance import protocol
 from delta_balance.analysis.shaking import frame_keys
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
-from delta_balance.model.frame_response import FrameState, free_response
+from delta_balance.model.frame_response import FrameState, free_force_bound, free_response
 from delta_balance.model.kinematics import forward_kinematics
+from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import parameters, support
 from delta_balance.nodes.cycle_request import read_cycle_message
 from delta_balance.planning.cycle import (DWELL, frame_force, FRAME_ROWS, pick_place_timeline,
@@ -48,9 +49,13 @@ IN_FLIGHT_GRACE = 5.0
 # s from planning a cycle request to its first move's stamp, at the earliest: time for the
 # trajectory to reach the sim, so that the stamp holds.
 CYCLE_LEAD = 0.1
-# s more for a request to an idle robot, planned on the ringing at its start: the planning's
-# time, so that it starts when it was planned to.
-PLANNING_ALLOWANCE = 0.3
+# s ahead of now at the least that a request is planned to start at when the frame still
+# rings (an idle robot, or queued moves about to end): it is planned on the ringing at its
+# start, so that start must come after the planning.
+PLANNING_ALLOWANCE = 0.5
+# Ringing whose free vibration pushes on the frame by less than this share of the budget is
+# taken as rest: the request then needs no PLANNING_ALLOWANCE.
+RINGING_FLOOR = 1e-3
 REQUEST_CACHE_SIZE = 32  # pick and places planned before, whose plans are kept
 SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is there
 # The frame's ringing that a request is planned with, rounded to RINGING_DECIMALS (in m,
@@ -58,7 +63,6 @@ SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is t
 # on the same ringing is the same request.
 RINGING_DECIMALS = 10
 RINGING_RATE = 1e3
-RINGING_MEMORY = 10.0  # s after the last cycle ended: the frame is at rest again
 # Planned goals kept with their trajectory and status keys: a cell repeats its moves, and a
 # goal seen again (same start, goal, duration or budget, payload, profiles, rate) is not
 # planned again.
@@ -328,10 +332,17 @@ class PlannerNode(Node):
         except DeltaBalanceError as error:
             self._refuse_cycle(values, error)
             return
-        # planned on the ringing the frame will have at its start: the chain's end, or soon
-        start_ns = self._cycle_end[0] if self._cycle_end is not None else self._sim_now_ns() \
-            + round((CYCLE_LEAD + PLANNING_ALLOWANCE) * support.NANOSECONDS)
-        ringing = _ringing_key(self._ringing_at(start_ns)) if profile in FRAME_ROWS else None
+        # planned on the ringing the frame will have at its start: the chain's end, or a
+        # start far enough ahead for the planning, unless the frame has come to rest
+        earliest = self._sim_now_ns() + round(CYCLE_LEAD * support.NANOSECONDS)
+        end_ns = 0 if self._cycle_end is None else self._cycle_end[0]
+        start_ns = max(end_ns, earliest)
+        ringing = None
+        if profile in FRAME_ROWS:
+            if end_ns < earliest + round(PLANNING_ALLOWANCE * support.NANOSECONDS) \
+                    and self._ringing_at(start_ns, budget) is not None:
+                start_ns = earliest + round(PLANNING_ALLOWANCE * support.NANOSECONDS)
+            ringing = _ringing_key(self._ringing_at(start_ns, budget))
         key = (tuple(np.round(start, 12)), pick, place, lift, object_mass, budget, profile,
                self._payload, self._parameter('dwell'), self._parameter('sample_rate'),
                ringing)
@@ -360,7 +371,7 @@ class PlannerNode(Node):
         frame_force_now = request.frame_force
         if self.robot.frame is not None:
             # what the frame rings with at the actual start (the plan's, when chained)
-            ringing = self._ringing_at(start_ns)
+            ringing = self._ringing_at(start_ns, values['max_shaking_force'])
             if request.ringing is not None and start_ns != planned_ns:
                 frame_force_now = frame_force(self.robot.frame,
                                               *pick_place_timeline(request, 1), ringing)
@@ -387,15 +398,22 @@ class PlannerNode(Node):
             np.array(ringing[0]), np.array(ringing[1]) * RINGING_RATE)
         return plan_pick_place(self.robot, start, *request, ringing=ringing)
 
-    def _ringing_at(self, stamp_ns):
-        """Return the frame's ringing at ``stamp_ns``, free since the last cycle ended, or None."""
+    def _ringing_at(self, stamp_ns, budget):
+        """
+        Return the frame's ringing at ``stamp_ns``, free since the last cycle ended.
+
+        None when the frame is at rest: its push below RINGING_FLOOR of ``budget`` (N).
+        """
         if self._frame_end is None or self.robot.frame is None:
             return None
         end_ns, state = self._frame_end
         since = max(0, stamp_ns - end_ns) / support.NANOSECONDS
-        if since > RINGING_MEMORY:
+        if since:
+            state = free_response(self.robot.frame, [0.0, since], state).end_state
+        mass = PointMasses.of(self.robot, self._payload).total
+        if free_force_bound(self.robot.frame, state, mass) <= RINGING_FLOOR * budget:
             return None
-        return free_response(self.robot.frame, [0.0, since], state).end_state if since else state
+        return state
 
     def _cycle_start(self):
         """

@@ -56,6 +56,11 @@ START_SCALE = 1.05
 """The first factor tried over each segment's bang-bang duration at the budget, rigid base."""
 FRAME_MARGIN = 0.005
 """The sampled plans' force on the frame may exceed the budget by this fraction."""
+SERVO_MARGIN = 0.005
+"""
+The LP keeps the force on the frame this fraction under the budget: where sigma'' turns fast
+the servo's transient adds about that in the compliant simulator, which the model lacks.
+"""
 MAX_TIGHTENINGS = 6
 """Exact checks that fail and tighten the LP before the arch is refused."""
 _TURNS = np.exp(-2j * np.pi * np.arange(POLYGON_SIDES) / POLYGON_SIDES)[None, :, None]
@@ -93,8 +98,9 @@ class _Model:
 class _ArchProblem:
     """The LP of one arch at a budget (N) and a residual tolerance (m), its cuts and basis."""
 
-    def __init__(self, robot, segments, payload, budget, tolerance, rate, ringing):
+    def __init__(self, robot, segments, payload, budget, tolerance, rate, ringing, asked):
         self.robot, self.frame, self.rate, self.ringing = robot, robot.frame, rate, ringing
+        self.asked = asked  # N, the budget asked for, which refusals name
         self.segments, self.payload = segments, payload
         self.masses = PointMasses.of(robot, payload)
         corners = np.array([segments[0][0]] + [goal for _, goal in segments])
@@ -319,7 +325,7 @@ def _shortest(problem, lowest):
     would shorten it by less than SCALE_TOLERANCE.
     """
     budget, base = problem.budget, problem.rigid_durations
-    _check_durations(base, budget)
+    _check_durations(base, problem.asked)
     target = math.log(budget * (1.0 - 0.5 * SCALE_TOLERANCE))
     key = (len(base), problem.payload)
     factors = np.maximum(_LAST_FACTORS.get(key, np.full(len(base), START_SCALE)), lowest)
@@ -346,7 +352,7 @@ def _shortest(problem, lowest):
             _LAST_FACTORS[key] = best.durations / base
             return best
         factors = np.maximum(factors * step, lowest)
-        _check_durations(factors * base, budget)
+        _check_durations(factors * base, problem.asked)
     if best is None:
         raise PlanningError(f'the arch search found no durations within the budget '
                             f'{budget:g} N in {MAX_SEARCH_STEPS} LPs')
@@ -391,9 +397,11 @@ def _shaped_arch(robot, segments, payload, max_frame_force, rate, ringing):
         return tuple(plan_move(robot, start, goal, payload=payload, profile='com_bangbang',
                                rate=rate, max_shaking_force=max_frame_force)
                      for start, goal in segments)
-    budget, tolerance, lowest = max_frame_force, frame.residual_tolerance, 0.0
+    budget, tolerance, lowest = max_frame_force * (1.0 - SERVO_MARGIN), \
+        frame.residual_tolerance, 0.0
     for _ in range(MAX_TIGHTENINGS):
-        problem = _ArchProblem(robot, segments, payload, budget, tolerance, rate, ringing)
+        problem = _ArchProblem(robot, segments, payload, budget, tolerance, rate, ringing,
+                               max_frame_force)
         solution = _shortest(problem, lowest)
         plans = _plans(problem, solution, rate)
         needed = _limit_factor(robot, plans)
