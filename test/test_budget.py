@@ -121,3 +121,10 @@ def test_the_searched_timing_agrees_with_the_closed_form(robot, monkeypatch):
     searched = budget_timing(robot, START, GOAL, 1000.0, 4.0, 'platform_quintic')
     assert searched.binding == closed.binding == 'max_shaking_force'
     assert searched.duration == pytest.approx(closed.duration, rel=1e-6)
+
+
+@pytest.mark.parametrize('profile', ['com_shaped', 'platform_shaped'])
+def test_a_shaped_law_of_either_path_peaks_at_the_budget(robot, profile):
+    """Its law changes with the duration: a closed-form scaling from one plan misses it."""
+    plan = plan_move(robot, START, GOAL, profile=profile, max_shaking_force=1500.0)
+    assert plan.peak_shaking_force == pytest.approx(1500.0, rel=1e-8)

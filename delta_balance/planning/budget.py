@@ -11,7 +11,7 @@ T (``com_shaped``, shaped against the frame's modes) needs a root search instead
 from dataclasses import dataclass
 import math
 
-from delta_balance.planning.planner import duration_bounds, plan_unchecked
+from delta_balance.planning.planner import duration_bounds, PATHS, plan_unchecked, SHAPED
 from delta_balance.planning.sampling import as_positive, PlanningError
 import numpy as np
 from scipy.optimize import brentq
@@ -22,9 +22,9 @@ GRID_ITERATIONS = 6  # re-plans until the sample grid of the scaled duration sto
 AGREEMENT = 1e-9  # relative: a plan whose figures ask for its own duration to this is final
 SEARCH_TOLERANCE = 1e-12  # relative duration tolerance of the root search
 LIMIT_MARGIN = 1e-9  # relative: a joint limit's own bound would meet it to rounding only
-# Profiles whose law changes with the duration, timed by a root search (the seam of the
-# frame-shaped law: add its name here once it is in planner.PROFILES).
-SEARCHED_PROFILES = frozenset({'com_shaped'})
+# Profiles whose law changes with the duration, timed by a root search: the frame-shaped law
+# of either path.
+SEARCHED_PROFILES = frozenset(f'{path}_{SHAPED}' for path in PATHS)
 FORCE_LIMIT = 'max_shaking_force'
 
 
