@@ -61,6 +61,8 @@ SERVO_MARGIN = 0.005
 The LP keeps the force on the frame this fraction under the budget: where sigma'' turns fast
 the servo's transient adds about that in the compliant simulator, which the model lacks.
 """
+FIRST_BASES = 32
+"""Arch shapes whose first LP's basis starts the next arch of that shape."""
 MAX_TIGHTENINGS = 6
 """Exact checks that fail and tighten the LP before the arch is refused."""
 _TURNS = np.exp(-2j * np.pi * np.arange(POLYGON_SIDES) / POLYGON_SIDES)[None, :, None]
@@ -93,6 +95,10 @@ class _Model:
     bands: list
     residuals: list
     checked: list
+
+
+_FIRST_BASES = {}
+"""The basis of the first LP of the last arches by shape (knot and band counts), oldest first."""
 
 
 class _ArchProblem:
@@ -135,7 +141,10 @@ class _ArchProblem:
         self.highs.setOptionValue('output_flag', False)
         self.highs.setOptionValue('presolve', 'off')  # dense rows: nothing to remove
         self.highs.setOptionValue('threads', 1)
-        self.basis = None
+        # the first LP starts from the first basis of the last arch of its shape, if any
+        self.shape = (tuple(self.sizes), tuple(len(cut[2]) for cut in self.cuts[1:]))
+        self.basis = _FIRST_BASES.get(self.shape)
+        self.first = True
 
     def series(self, durations):
         """
@@ -267,6 +276,12 @@ class _ArchProblem:
             self.basis = None
             return None, None
         self.basis = highs.getBasis()
+        if self.first:
+            self.first = False
+            _FIRST_BASES.pop(self.shape, None)
+            _FIRST_BASES[self.shape] = self.basis
+            while len(_FIRST_BASES) > FIRST_BASES:
+                _FIRST_BASES.pop(next(iter(_FIRST_BASES)))
         x = np.array(highs.getSolution().col_value)
         pieces = np.split(x[:count], np.cumsum(self.sizes)[:-1])
         sigma = np.concatenate([on_rest(piece, rest, values)
