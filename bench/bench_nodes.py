@@ -1,5 +1,5 @@
 """
-Benchmark: the node suite over DDS as the demo runs it (goal: goal-to-trajectory p95 <= 5 ms).
+Benchmark: the node suite over DDS as the demo runs it, against a bare rclpy relay.
 
 Starts planner_node, sim_node and monitor_node as processes (config/ parameter files, sim in
 real time), homes the robot, then plays GOALS moves of the paper's move out and back with
@@ -11,14 +11,22 @@ did, and come from its cache of plans, as a cell's repeated moves do (the latenc
 first two are printed apart too).  From the bag the monitor wrote: the wrench rate it
 received, how many physics steps it missed, the spacing of arrivals and how far the sim
 lagged the wall clock.
+
+In the same run, beside the same nodes, a bare rclpy relay (``--relay POINTS``, a process)
+answers each PointStamped with a pre-built JointTrajectory of the planner's size: the
+suite's cached-goal p95 over the relay's is what the suite adds to DDS and rclpy (goal:
+ratio <= 1.3).  An absolute time does not carry from one machine to the next; the ratio does.
 """
 
+import argparse
 import os
 from pathlib import Path
+import subprocess
+import sys
 import tempfile
 import time
 
-from delta_balance import protocol
+from delta_balance import plan_move, protocol
 from delta_balance.analysis.bags import read_bag
 from delta_balance.cell import CellMove, paper_scenario
 from delta_balance.commands.demo import NodeProcesses, NODES, ros_environment
@@ -30,10 +38,17 @@ from delta_balance.planning.paper import BALANCED, PAPER_MOVE, SHAPED
 from geometry_msgs.msg import PointStamped
 import numpy as np
 import rclpy
-from trajectory_msgs.msg import JointTrajectory
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 GOALS = 50
 NANOSECONDS = 1_000_000_000
+# The relay's topics, absolute: the client here runs in a context remapped to /delta.
+RELAY_GOAL = f'/relay/{protocol.GOAL}'
+RELAY_TRAJECTORY = f'/relay/{protocol.JOINT_TRAJECTORY}'
+RELAY_PAUSE = 0.2  # s between two goals to the relay, about a move and its answers
+RATIO_GOAL = 1.3
+SAMPLE_RATE = 1000.0  # Hz, config/planner_node.yaml's: the trajectory's points
 
 
 def percentiles(values, unit_scale=1.0):
@@ -47,15 +62,66 @@ def stamp_ns(stamp):
     return stamp.sec * NANOSECONDS + stamp.nanosec
 
 
+def relay(points):
+    """Answer each PointStamped with a pre-built JointTrajectory of ``points`` points."""
+    rclpy.init()
+    node = rclpy.create_node('relay')
+    trajectory = JointTrajectory(joint_names=['joint_1', 'joint_2', 'joint_3'], points=[
+        JointTrajectoryPoint(positions=[0.0] * 3, velocities=[0.0] * 3,
+                             accelerations=[0.0] * 3,
+                             time_from_start=support.duration_message(index * 1_000_000))
+        for index in range(1, points + 1)])
+    publisher = node.create_publisher(JointTrajectory, RELAY_TRAJECTORY, support.HISTORY)
+    node.create_subscription(PointStamped, RELAY_GOAL,
+                             lambda _: publisher.publish(trajectory), support.RELIABLE)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+def relay_latencies(context, count):
+    """Send ``count`` goals to the relay one at a time; return goal stamp -> receive, ms."""
+    node = rclpy.create_node('relay_client', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    received = []
+    goal = node.create_publisher(PointStamped, RELAY_GOAL, support.RELIABLE)
+    trajectory = node.create_subscription(
+        JointTrajectory, RELAY_TRAJECTORY,
+        lambda _, info: received.append(info['received_timestamp']), support.RELIABLE)
+    while not (goal.get_subscription_count() and trajectory.get_publisher_count()):
+        executor.spin_once(timeout_sec=0.05)
+    sent = []
+    for _ in range(count):
+        pause_until = time.monotonic() + RELAY_PAUSE
+        while time.monotonic() < pause_until:
+            executor.spin_once(timeout_sec=pause_until - time.monotonic())
+        message = PointStamped()
+        message.header.stamp = node.get_clock().now().to_msg()
+        sent.append(stamp_ns(message.header.stamp))
+        goal.publish(message)
+        while len(received) < len(sent):
+            executor.spin_once(timeout_sec=1.0)
+    executor.shutdown()
+    node.destroy_node()
+    return (np.array(received) - np.array(sent)) * 1e-6
+
+
 def play(folder, profile):
     """
-    Run the moves of ``profile`` against the node processes.
+    Run the moves of ``profile`` against the node processes, then goals to the relay.
 
     Returns the stamps of the goals and of the planner's statuses, the receive times of the
-    trajectories (ns, the last GOALS of each), the move results and the wall time.
+    trajectories (ns, the last GOALS of each), the move results, the wall time and the
+    relay's latencies (ms).
     """
     goals, trajectories = [], []
     nodes = NodeProcesses(os.environ, folder)
+    points = len(plan_move(load_robot(), PAPER_MOVE.start, PAPER_MOVE.goal,
+                           PAPER_MOVE.duration, 0.0, profile, SAMPLE_RATE).t) - 1
+    relay_process = subprocess.Popen([sys.executable, __file__, '--relay', str(points)],
+                                     env=os.environ, stdin=subprocess.DEVNULL)
     try:
         for name in NODES:
             nodes.start(name, [f'bag_path:={folder / "bag"}'] if name == 'monitor_node'
@@ -78,33 +144,47 @@ def play(folder, profile):
             wall = time.monotonic() - started
             planned = [stamp_ns(array.header.stamp)
                        for array in controller.statuses[protocol.PLANNER_STATUS]]
+            relayed = relay_latencies(context, GOALS)
         finally:
             controller.destroy_node()
             context.try_shutdown()
         nodes.stop('monitor_node')
     finally:
+        relay_process.terminate()
+        relay_process.wait()
         nodes.stop_all()
     return (np.array(goals[-GOALS:]), np.array(planned[-GOALS:]),
-            np.array(trajectories[-GOALS:]), results, wall)
+            np.array(trajectories[-GOALS:]), results, wall, relayed)
 
 
 def main():
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--relay', type=int, metavar='POINTS',
+                        help='run as the bare relay, with trajectories of POINTS points')
+    args = parser.parse_args()
+    if args.relay is not None:
+        relay(args.relay)
+        return
     os.environ.update(ros_environment(os.environ))
     for profile in (BALANCED, SHAPED):
         with tempfile.TemporaryDirectory(prefix='bench_nodes_') as folder:
             folder = Path(folder)
-            goals, planned, trajectories, results, wall = play(folder, profile)
+            goals, planned, trajectories, results, wall, relayed = play(folder, profile)
             contents = read_bag(folder / 'bag', load_robot().joint_names)
-        report(profile, goals, planned, trajectories, results, wall, contents)
+        report(profile, goals, planned, trajectories, results, wall, contents, relayed)
 
 
-def report(profile, goals, planned, trajectories, results, wall, contents):
-    """Print the latency figures of one run and what the monitor recorded of it."""
+def report(profile, goals, planned, trajectories, results, wall, contents, relayed):
+    """Print the latency figures of one run, the relay's, and what the monitor recorded."""
     print(f'{profile}: {len(results)} moves (homing included) in {wall:.1f} s, '
           f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, {os.cpu_count()} cores')
     latencies = (trajectories - goals) * 1e-6
-    print(f'goal -> trajectory over DDS, {len(goals)} goals, ms: '
-          f'{percentiles(latencies)} (goal: p95 <= 5)')
+    print(f'goal -> trajectory over DDS, {len(goals)} goals, ms: {percentiles(latencies)}')
+    cached, bare = np.percentile(latencies[2:], 95), np.percentile(relayed, 95)
+    print(f'  the {len(latencies) - 2} cached goals, ms: {percentiles(latencies[2:])}; the bare '
+          f'relay, {len(relayed)} goals, ms: {percentiles(relayed)}')
+    print(f'  cached-goal p95 / relay p95 = {cached:.2f} / {bare:.2f} = {cached / bare:.2f} '
+          f'(goal: <= {RATIO_GOAL})')
     print(f'  of which goal -> planner status stamped (both plans made or cached), ms: '
           f'{percentiles(planned - goals, 1e-6)}')
     print(f'  goal -> trajectory of the first out and back (planned, not from the cache), ms: '
