@@ -13,9 +13,10 @@ received, how many physics steps it missed, the spacing of arrivals and how far 
 lagged the wall clock.
 
 In the same run, beside the same nodes, a bare rclpy relay (``--relay POINTS``, a process)
-answers each PointStamped with a pre-built JointTrajectory of the planner's size: the
-suite's cached-goal p95 over the relay's is what the suite adds to DDS and rclpy (goal:
-ratio <= 1.3).  An absolute time does not carry from one machine to the next; the ratio does.
+answers each PointStamped with a pre-built JointTrajectory of the planner's size, one goal
+after each move of the suite, so that both see the same load: the suite's cached-goal p95
+over the relay's is what the suite adds to DDS and rclpy (goal: ratio <= 1.3).  An absolute
+time does not carry from one machine to the next; the ratio does.
 """
 
 import argparse
@@ -46,7 +47,6 @@ NANOSECONDS = 1_000_000_000
 # The relay's topics, absolute: the client here runs in a context remapped to /delta.
 RELAY_GOAL = f'/relay/{protocol.GOAL}'
 RELAY_TRAJECTORY = f'/relay/{protocol.JOINT_TRAJECTORY}'
-RELAY_PAUSE = 0.2  # s between two goals to the relay, about a move and its answers
 RATIO_GOAL = 1.3
 SAMPLE_RATE = 1000.0  # Hz, config/planner_node.yaml's: the trajectory's points
 
@@ -80,32 +80,37 @@ def relay(points):
         pass
 
 
-def relay_latencies(context, count):
-    """Send ``count`` goals to the relay one at a time; return goal stamp -> receive, ms."""
-    node = rclpy.create_node('relay_client', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    received = []
-    goal = node.create_publisher(PointStamped, RELAY_GOAL, support.RELIABLE)
-    trajectory = node.create_subscription(
-        JointTrajectory, RELAY_TRAJECTORY,
-        lambda _, info: received.append(info['received_timestamp']), support.RELIABLE)
-    while not (goal.get_subscription_count() and trajectory.get_publisher_count()):
-        executor.spin_once(timeout_sec=0.05)
-    sent = []
-    for _ in range(count):
-        pause_until = time.monotonic() + RELAY_PAUSE
-        while time.monotonic() < pause_until:
-            executor.spin_once(timeout_sec=pause_until - time.monotonic())
+class RelayClient:
+    """Goals to the relay, one at a time, each after a move of the suite: the same load."""
+
+    def __init__(self, context):
+        self.node = rclpy.create_node('relay_client', context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.sent, self.received = [], []
+        self.goal = self.node.create_publisher(PointStamped, RELAY_GOAL, support.RELIABLE)
+        self.trajectory = self.node.create_subscription(
+            JointTrajectory, RELAY_TRAJECTORY,
+            lambda _, info: self.received.append(info['received_timestamp']), support.RELIABLE)
+
+    def send(self, *_):
+        """Send a goal stamped now and wait for the relay's trajectory."""
+        while not (self.goal.get_subscription_count() and self.trajectory.get_publisher_count()):
+            self.executor.spin_once(timeout_sec=0.05)
         message = PointStamped()
-        message.header.stamp = node.get_clock().now().to_msg()
-        sent.append(stamp_ns(message.header.stamp))
-        goal.publish(message)
-        while len(received) < len(sent):
-            executor.spin_once(timeout_sec=1.0)
-    executor.shutdown()
-    node.destroy_node()
-    return (np.array(received) - np.array(sent)) * 1e-6
+        message.header.stamp = self.node.get_clock().now().to_msg()
+        self.sent.append(stamp_ns(message.header.stamp))
+        self.goal.publish(message)
+        while len(self.received) < len(self.sent):
+            self.executor.spin_once(timeout_sec=1.0)
+
+    def latencies(self):
+        """Return goal stamp -> trajectory receive time of the last GOALS goals, ms."""
+        return (np.array(self.received[-GOALS:]) - np.array(self.sent[-GOALS:])) * 1e-6
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
 
 
 def play(folder, profile):
@@ -129,6 +134,7 @@ def play(folder, profile):
         context = rclpy.Context()
         rclpy.init(context=context, args=with_default_namespace([]))
         controller = CellController(context=context, watch=nodes.check_running)
+        relay_client = RelayClient(context)
         controller.create_subscription(
             PointStamped, protocol.GOAL, lambda goal: goals.append(stamp_ns(goal.header.stamp)),
             support.RELIABLE)
@@ -140,12 +146,13 @@ def play(folder, profile):
                  for goal, kind in ((PAPER_MOVE.goal, 'out'), (PAPER_MOVE.start, 'back'))]
         try:
             started = time.monotonic()
-            results = controller.play(paper_scenario()[:1] + moves)
+            results = controller.play(paper_scenario()[:1] + moves, progress=relay_client.send)
             wall = time.monotonic() - started
             planned = [stamp_ns(array.header.stamp)
                        for array in controller.statuses[protocol.PLANNER_STATUS]]
-            relayed = relay_latencies(context, GOALS)
+            relayed = relay_client.latencies()
         finally:
+            relay_client.close()
             controller.destroy_node()
             context.try_shutdown()
         nodes.stop('monitor_node')
@@ -184,7 +191,8 @@ def report(profile, goals, planned, trajectories, results, wall, contents, relay
     print(f'  the {len(latencies) - 2} cached goals, ms: {percentiles(latencies[2:])}; the bare '
           f'relay, {len(relayed)} goals, ms: {percentiles(relayed)}')
     print(f'  cached-goal p95 / relay p95 = {cached:.2f} / {bare:.2f} = {cached / bare:.2f} '
-          f'(goal: <= {RATIO_GOAL})')
+          f'(goal: <= {RATIO_GOAL}); medians: '
+          f'{np.median(latencies[2:]) / np.median(relayed):.2f}')
     print(f'  of which goal -> planner status stamped (both plans made or cached), ms: '
           f'{percentiles(planned - goals, 1e-6)}')
     print(f'  goal -> trajectory of the first out and back (planned, not from the cache), ms: '
