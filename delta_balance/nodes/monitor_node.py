@@ -1,9 +1,10 @@
 """
 monitor_node: record every topic of the suite to a bag, and measure the shaking per move.
 
-Each topic of the contract is subscribed raw: the CDR bytes go to the bag as they came, with
-their receive time, and the few the metrics need (wrench, joint states, statuses) are
-decoded by :mod:`delta_balance.analysis.bags`, as ``delta-balance analyze`` decodes the bag.
+Each topic of the contract is subscribed raw: the CDR bytes go to the bag as they came (a
+trajectory's cut where its last field ends, :func:`bags.cdr_trimmed`), with their receive
+time, and the few the metrics need (wrench, joint states, statuses) are decoded by
+:mod:`delta_balance.analysis.bags`, as ``delta-balance analyze`` decodes the bag.
 Moves are cut by :mod:`delta_balance.analysis.segmenter`; once the wrench and joint states
 have reached a move's end, its tared figures go to /delta/monitor/metrics, level WARN if
 it was interrupted.  The bag is closed, and readable, when the node stops (SIGINT or
