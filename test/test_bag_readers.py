@@ -148,7 +148,7 @@ def planned_goals(executor, client, goals, statuses, targets, deadline):
 @pytest.mark.parametrize('run', range(STARTUP_RUNS))
 def test_a_bag_holds_every_trajectory_and_status_of_a_client_that_starts_with_the_nodes(
         run, ros_env, tmp_path):
-    statuses, trajectories, monitor = [], [], []
+    statuses, trajectories, monitor, sim = [], [], [], []
     nodes = NodeProcesses(ros_env, tmp_path)
     context = rclpy.Context()
     rclpy.init(context=context, args=support.with_default_namespace([]))
@@ -162,6 +162,8 @@ def test_a_bag_holds_every_trajectory_and_status_of_a_client_that_starts_with_th
                                    trajectories.append, support.HISTORY)
         client.create_subscription(DiagnosticArray, protocol.MONITOR_STATUS, monitor.append,
                                    support.LATCHED)
+        client.create_subscription(DiagnosticArray, protocol.SIM_STATUS, sim.append,
+                                   support.RELIABLE)
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(client)
         for name in NODES:
@@ -170,7 +172,12 @@ def test_a_bag_holds_every_trajectory_and_status_of_a_client_that_starts_with_th
         deadline = time.monotonic() + CLIENT_TIMEOUT
         planned_goals(executor, client, goals, statuses, (PAPER_MOVE.goal, PAPER_MOVE.start),
                       deadline)
-        # then the nodes are stopped once the monitor hears the planner (it may be later)
+        # then the nodes are stopped once the second move is done (the planner's last
+        # messages had that long to reach the monitor) and the monitor hears the planner
+        spin_until(executor, lambda: any(
+            status.message == Event.DONE and (Key.TRAJECTORY_ID, '2') in {
+                (pair.key, pair.value) for pair in status.values}
+            for array in sim for status in array.status), 'the second move done', deadline)
         spin_until(executor, lambda: any(
             (pair.key, pair.value) == (Key.MEASURING, TRUE)
             for array in monitor[-1:] for pair in array.status[0].values),
