@@ -64,7 +64,7 @@ def record_a_demo(ros_env, folder):
         try:
             controller.play(paper_scenario()[:3])
             pick, place = standard_cycle(load_robot())
-            controller.play_cycles(pick, place, LIFT, OBJECT_MASS, 1, 'com_bangbang', BUDGET)
+            controller.play_cycles([(pick, place)], LIFT, OBJECT_MASS, 'com_bangbang', BUDGET)
         finally:
             controller.destroy_node()
             context.try_shutdown()

@@ -7,7 +7,7 @@ through its parameter service, payload latched, goal), waiting for the planner's
 the sim's ``accepted`` and ``done`` and the monitor's metrics of that trajectory, and prints
 the table.  With ``--cycles N`` it asks instead for N pick and places between two points,
 with ``--random-picks N`` for N, each with a new pick and place as a vision-fed cell asks,
-two requests ahead, and prints the cycle time, the planner's answer times, the gaps and the
+two requests kept ahead of the one the sim runs, and prints the cycle time, the planner's answer times, the gaps and the
 frame's figures.  Run it with ``ros2 run delta_balance cell_controller`` next to the three
 nodes.
 """
@@ -52,7 +52,7 @@ HOMING_ANSWER_TIMEOUT = 2.0  # s for the sim's and the monitor's answers to a ho
 # s between two tries of a transiently refused goal or request: a few tries while the chain
 # starts, not a flood that depth-10 readers (the monitor's bag) cannot keep up with.
 RETRY_PERIOD = 0.05
-REQUESTS_AHEAD = 2  # cycle requests out before the earliest is done: planning never waits
+REQUESTS_AHEAD = 2  # cycle requests queued ahead of the one the sim runs: planning never waits
 
 
 class Unheard(CellError):
@@ -172,9 +172,10 @@ class CellController(Node):
         """
         Ask for a pick and place between each (pick, place) of ``ends``; follow every move.
 
-        The tool carries no payload of its own.  REQUESTS_AHEAD requests are out at any
-        time, the next one sent when the earliest is done; ``progress(index, count,
-        queued)`` after each.  Returns the :class:`CycleReport`; a refused request, a
+        The tool carries no payload of its own.  REQUESTS_AHEAD requests are kept ahead of
+        the sim: the next one goes out when the sim starts the earliest queued one;
+        ``progress(index, count, queued)`` as each starts.  Returns the
+        :class:`CycleReport` once every move is done and measured; a refused request, a
         rejected move or aborted cycles raise CellError.
         """
         self.wait_until_ready()
@@ -189,23 +190,26 @@ class CellController(Node):
         for request in requests[1:REQUESTS_AHEAD]:
             sent_at.append(self._now())
             self._cycle.publish(request)
-        sent, moves = min(REQUESTS_AHEAD, cycles), 0
+        sent, moves, queued = min(REQUESTS_AHEAD, cycles), 0, 0.0
         for index in range(cycles):
             answer = self.spin_until(lambda: log.read() and len(log.answers) > index
                                      and log.answers[index],
                                      f'the planner to answer cycle request {index + 1}', timeout)
             if answer['message'] != Event.QUEUED:
                 raise CellError(f'cycle request {index + 1}: {answer["message"]}')
-            moves += int(answer[Key.MOVES])
-            self.spin_until(lambda: log.read() and len(log.done) >= moves,
-                            f'{SIM} to finish the moves of cycle request {index + 1}',
-                            timeout + float(answer[Key.DURATION]))
+            first, moves = moves, moves + int(answer[Key.MOVES])
+            self.spin_until(lambda: log.read() and len(log.executing) > first,
+                            f'{SIM} to start cycle request {index + 1}', timeout + queued)
+            queued = float(answer[Key.DURATION])
             if sent < cycles:
                 sent_at.append(self._now())
                 self._cycle.publish(requests[sent])
                 sent += 1
             if progress is not None:
                 progress(index + 1, cycles, answer)
+        self.spin_until(lambda: log.read() and len(log.done) >= moves,
+                        f'{SIM} to finish the moves of the last cycle requests',
+                        timeout + queued)
         self.spin_until(lambda: log.read() and all(trajectory in log.metrics
                                                    for trajectory, _ in log.executing),
                         f'{MONITOR} metrics of every move', timeout)
@@ -425,7 +429,7 @@ def main(argv=None):
                 random_requests(robot, args.random_picks, args.seed, (pick, place))
             report = controller.play_cycles(
                 ends, args.lift, args.object_mass, args.profile, args.max_shaking_force,
-                progress=lambda index, count, _: print(f'cycle {index}/{count} done',
+                progress=lambda index, count, _: print(f'cycle {index}/{count} started',
                                                        flush=True))
             print('\n'.join(report.lines()))
             return 0

@@ -92,6 +92,9 @@ class MonitorNode(Node):
     """Bag recorder and shaking meter; the measuring is :mod:`delta_balance.analysis.shaking`'s."""
 
     EXECUTABLE = 'monitor_node'
+    # s it keeps reading after a stop: the messages in flight, the planner's kept history
+    # to a reader matched just before, go into the bag
+    STOP_DRAIN = 0.3
 
     def __init__(self, **node_options):
         super().__init__('monitor_node', **node_options)

@@ -8,6 +8,7 @@ import argparse
 import signal
 import sys
 import threading
+import time
 
 from builtin_interfaces.msg import Duration, Time
 from delta_balance.protocol import FALSE, NAMESPACE, TRUE
@@ -157,6 +158,10 @@ def run_node(node_class, description, argv=None):
         executor.add_node(node)
         while executor.context.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=SHUTDOWN_POLL)
+        # what was in flight when the stop came, for a node that keeps it (the recorder)
+        drained = time.monotonic() + getattr(node_class, 'STOP_DRAIN', 0.0)
+        while executor.context.ok() and time.monotonic() < drained:
+            executor.spin_once(timeout_sec=SHUTDOWN_POLL / 10.0)
     except ExternalShutdownException:
         pass
     except ParameterException as error:  # a bad start-up parameter: one line, status 2

@@ -33,7 +33,7 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 PROFILE = 'com_shaped'
-ARCH_KNOTS = 48
+ARCH_KNOTS = 36
 """Knot intervals of sigma'' over a whole arch, shared by the segments as their durations."""
 MIN_SEGMENT_KNOTS = 6
 FORCE_CUT_TOLERANCE = 1e-3
@@ -45,7 +45,7 @@ BAND_MARGIN = 1e-3
 """The LP keeps each residual this fraction below the tolerance, a margin for rounding."""
 MAX_ROUNDS = 20
 """LP solves at one set of durations that add cuts before it counts as failed."""
-SCALE_TOLERANCE = 1e-3
+SCALE_TOLERANCE = 3e-3
 """Relative: the search ends when its next step would shorten the arch by less than this."""
 PEAK_SLACK = 1e-3
 """An LP peak this fraction over the budget passes (the exact check allows FRAME_MARGIN)."""
