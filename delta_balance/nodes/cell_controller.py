@@ -7,9 +7,9 @@ through its parameter service, payload latched, goal), waiting for the planner's
 the sim's ``accepted`` and ``done`` and the monitor's metrics of that trajectory, and prints
 the table.  With ``--cycles N`` it asks instead for N pick and places between two points,
 with ``--random-picks N`` for N, each with a new pick and place as a vision-fed cell asks,
-two requests kept ahead of the one the sim runs, and prints the cycle time, the planner's answer times, the gaps and the
-frame's figures.  Run it with ``ros2 run delta_balance cell_controller`` next to the three
-nodes.
+two requests kept ahead of the one the sim runs, and prints the cycle time, the planner's
+answer times, the gaps and the frame's figures.  Run it with ``ros2 run delta_balance
+cell_controller`` next to the three nodes.
 """
 
 import argparse
