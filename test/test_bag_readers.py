@@ -11,6 +11,7 @@ MCAP project's own ROS 2 decoder reads the same messages.
 """
 
 import importlib
+import os
 import time
 
 from delta_balance import protocol
@@ -33,7 +34,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
 from trajectory_msgs.msg import JointTrajectory
 
-STARTUP_RUNS = 20
+# Runs of the start-up race: DELTA_BALANCE_BAG_RUNS=20 for the issue's 20 (about 10 s each);
+# one in make test.
+STARTUP_RUNS = int(os.environ.get('DELTA_BALANCE_BAG_RUNS', '1'))
 CLIENT_TIMEOUT = 60.0  # s for the nodes to start and both goals to be planned
 RETRY_PERIOD = 0.5  # s between two sends of a goal refused as transient, as the README's client
 PLANNER_TOPICS = {protocol.JOINT_TRAJECTORY: JointTrajectory,

@@ -26,7 +26,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 # What a recorder that matched late must still get (the planner's trajectories, object
 # schedules and statuses): kept by the writer for a transient-local reader; a volatile
 # reader (the sim's, a default subscriber) matches it and gets only what comes after.
-HISTORY = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
+HISTORY = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      history=HistoryPolicy.KEEP_LAST)
 SENSOR_DATA = qos_profile_sensor_data
