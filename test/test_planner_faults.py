@@ -85,11 +85,21 @@ class Probe(Node):
         self.goals.publish(goal)
 
     def send_goal(self, point):
-        """Publish a goal and return the planner's status of it."""
+        """
+        Publish a goal and return the planner's status of it.
+
+        Goals that waited while the planner planned are answered after it: their statuses
+        may come first, and the one of this goal is the first that names it.
+        """
         seen = len(self.planner)
         self.publish_goal(point)
-        self.spin_until(lambda: len(self.planner) > seen, f'the status of goal {point}')
-        return self.planner[seen]
+        goal = ','.join(repr(float(value)) for value in point)
+
+        def answer():
+            return next((status for status in self.planner[seen:]
+                         if status.get('goal') == goal), None)
+        self.spin_until(answer, f'the status of goal {point}')
+        return answer()
 
     def plan(self, point):
         """Send a goal until it is planned; only transient refusals may come before."""
