@@ -364,7 +364,10 @@ def _shortest(problem, lowest):
         step = np.clip(step, 0.8, 1.5)
         if passed and base @ (factors * np.maximum(1.0 - step, 0.0)) <= (
                 SCALE_TOLERANCE * base @ factors):
+            _LAST_FACTORS.pop(key, None)
             _LAST_FACTORS[key] = best.durations / base
+            while len(_LAST_FACTORS) > FIRST_BASES:  # a payload per key: keep the latest
+                _LAST_FACTORS.pop(next(iter(_LAST_FACTORS)))
             return best
         factors = np.maximum(factors * step, lowest)
         _check_durations(factors * base, problem.asked)
