@@ -2,7 +2,7 @@
 Benchmark: planning pick and places, paper robot, default frame, 1 kHz, 1,000 N.
 
 1. Every pick a new one (issue 16): NEW_REQUESTS random pick and places
-   (planning.cycle.random_requests, a fixed seed), each from where the one before ended and
+   (planning.pick_place.random_requests, a fixed seed), each from where the one before ended and
    on the ringing it left, as the planner node chains them.  com_shaped, the arch shaped as
    one LP with the budget on the frame, against the same requests by com_shaped_segments,
    today's route (a shaped LP per segment in a duration search, in a search of the rigid-base
@@ -18,9 +18,9 @@ import sys
 import time
 
 from delta_balance import load_robot
-from delta_balance.planning.cycle import (BUDGET, LIFT, OBJECT_MASS, plan_cycle,
-                                          plan_pick_place, random_requests, rows,
-                                          standard_cycle)
+from delta_balance.planning.pick_place import (BUDGET, LIFT, OBJECT_MASS, plan_cycle,
+                                               plan_pick_place, random_requests, rows,
+                                               standard_cycle)
 import numpy as np
 
 NEW_REQUESTS = 50

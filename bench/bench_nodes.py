@@ -29,8 +29,8 @@ import time
 
 from delta_balance import plan_move, protocol
 from delta_balance.analysis.bags import read_bag
-from delta_balance.cell import CellMove, paper_scenario
-from delta_balance.commands.demo import NodeProcesses, NODES, ros_environment
+from delta_balance.demo.processes import NodeProcesses, NODES, ros_environment
+from delta_balance.demo.scenario import CellMove, paper_scenario
 from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
 from delta_balance.nodes.cell_controller import CellController

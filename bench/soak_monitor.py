@@ -18,7 +18,7 @@ import tempfile
 import time
 
 from delta_balance.analysis.bags import read_bag
-from delta_balance.commands.demo import NodeProcesses, ros_environment
+from delta_balance.demo.processes import NodeProcesses, ros_environment
 from delta_balance.model.description import load_robot
 import numpy as np
 

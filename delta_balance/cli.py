@@ -77,7 +77,7 @@ def positive_int(text):
 
 def add_cycle_arguments(parser):
     """Add the options of a pick-and-place cycle, the standard cycle by default."""
-    from delta_balance.planning.cycle import ACROSS, BUDGET, LIFT, OBJECT_MASS
+    from delta_balance.planning.pick_place import ACROSS, BUDGET, LIFT, OBJECT_MASS
 
     parser.add_argument('--pick', type=point, metavar='X,Y,Z',
                         help=f'pick point, m (default: home - ({ACROSS / 2:g}, 0, 0))')

@@ -11,7 +11,7 @@ from builtin_interfaces.msg import Duration, Time
 from delta_balance import protocol
 from delta_balance.nodes import support
 from delta_balance.nodes.cycle_request import cycle_message
-from delta_balance.planning.cycle import LIFT, OBJECT_MASS, standard_cycle
+from delta_balance.planning.pick_place import LIFT, OBJECT_MASS, standard_cycle
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from helpers import START

@@ -16,13 +16,13 @@ import time
 
 from delta_balance import protocol
 from delta_balance.analysis.bags import TYPESTORE
-from delta_balance.cell import paper_scenario
-from delta_balance.commands.demo import NodeProcesses, NODES
+from delta_balance.demo.processes import NodeProcesses, NODES
+from delta_balance.demo.scenario import paper_scenario
 from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
 from delta_balance.nodes.cell_controller import CellController
-from delta_balance.planning.cycle import BUDGET, LIFT, OBJECT_MASS, standard_cycle
 from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.pick_place import BUDGET, LIFT, OBJECT_MASS, standard_cycle
 from delta_balance.protocol import Event, Key, TRUE
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped

@@ -8,8 +8,8 @@ it was built, and plans the pick and place that the library's cycle has.
 from delta_balance import load_robot
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.nodes.cycle_request import cycle_message, read_cycle_message
-from delta_balance.planning.cycle import (BUDGET, LIFT, OBJECT_MASS, plan_cycle,
-                                          plan_pick_place, standard_cycle)
+from delta_balance.planning.pick_place import (BUDGET, LIFT, OBJECT_MASS, plan_cycle,
+                                               plan_pick_place, standard_cycle)
 import numpy as np
 import pytest
 from ros_helpers import bad_cycle_requests

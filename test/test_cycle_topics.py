@@ -9,12 +9,12 @@ place, run without a gap too.
 
 import os
 
-from delta_balance.commands.demo import NodeProcesses, NODES
+from delta_balance.demo.processes import NodeProcesses, NODES
 from delta_balance.nodes.cell_controller import CellController, CycleLog
 from delta_balance.nodes.cycle_request import cycle_message
 from delta_balance.nodes.support import with_default_namespace
-from delta_balance.planning.cycle import (BUDGET, LIFT, OBJECT_MASS, random_requests,
-                                          standard_cycle)
+from delta_balance.planning.pick_place import (BUDGET, LIFT, OBJECT_MASS, random_requests,
+                                               standard_cycle)
 from delta_balance.protocol import Event, Key
 import numpy as np
 import pytest

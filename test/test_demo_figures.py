@@ -4,8 +4,8 @@ import re
 
 from delta_balance.analysis.records import ExecutedMove
 from delta_balance.analysis.shaking import MoveMetrics, Tare
-from delta_balance.cell import move_names, MoveResult, paper_scenario, progress_line
 from delta_balance.commands.analyze import plot_moves
+from delta_balance.demo.scenario import move_names, MoveResult, paper_scenario, progress_line
 from matplotlib.figure import Figure
 import numpy as np
 

@@ -5,10 +5,10 @@ import math
 from delta_balance import PlanningError
 from delta_balance.model.frame_response import residual_spectrum
 from delta_balance.planning.arch import CornerPath, distance_to_polyline, make_arch
-from delta_balance.planning.cycle import plan_arch
 from delta_balance.planning.input_shaping import (DESIGNS, ei_shaper, frame_shaper,
                                                   shape_command, VIBRATION_LIMIT, zv_shaper)
 from delta_balance.planning.paper import SHAPED
+from delta_balance.planning.pick_place import plan_arch
 from delta_balance.planning.shaped_rows import shaped_line_plan
 from delta_balance.planning.shaper_plots import plot_robustness, robustness
 from delta_balance.planning.time_laws import TIME_LAWS

@@ -15,7 +15,7 @@ import time
 
 from delta_balance import protocol
 from delta_balance.analysis.bags import BagRecorder, read_bag
-from delta_balance.commands.demo import NodeProcesses
+from delta_balance.demo.processes import NodeProcesses
 from delta_balance.nodes import monitor_node, support
 from delta_balance.nodes.monitor_node import MonitorNode
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus

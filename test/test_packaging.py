@@ -5,7 +5,7 @@ from pathlib import Path
 import re
 import xml.etree.ElementTree as ElementTree
 
-from delta_balance.commands.demo import NODES
+from delta_balance.demo.processes import NODES
 
 REPO = Path(__file__).resolve().parent.parent
 LAUNCH_FILE = REPO / 'launch' / 'delta_balance.launch.py'

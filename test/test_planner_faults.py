@@ -15,7 +15,7 @@ import time
 
 from delta_balance import load_robot, plan_move
 from delta_balance import protocol
-from delta_balance.commands.demo import executable, NodeProcesses
+from delta_balance.demo.processes import executable, NodeProcesses
 from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.nodes import support
 from delta_balance.nodes.cell_controller import status_values

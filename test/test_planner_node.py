@@ -17,8 +17,8 @@ from delta_balance.model.mass_model import centre_of_mass, PointMasses
 from delta_balance.nodes import support
 from delta_balance.nodes.cycle_request import cycle_message
 from delta_balance.nodes.planner_node import PlannerNode
-from delta_balance.planning.cycle import BUDGET, LIFT, OBJECT_MASS, standard_cycle
 from delta_balance.planning.paper import PAPER_MOVE, summary
+from delta_balance.planning.pick_place import BUDGET, LIFT, OBJECT_MASS, standard_cycle
 from delta_balance.planning.planner import LimitError
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped

@@ -16,12 +16,12 @@ import subprocess
 import time
 
 from delta_balance import protocol
-from delta_balance.commands.demo import executable
+from delta_balance.demo.processes import executable
 from delta_balance.model.description import config_directory
 from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.nodes import support
 from delta_balance.nodes.cycle_request import cycle_message
-from delta_balance.planning.cycle import BUDGET, LIFT, OBJECT_MASS, standard_cycle
+from delta_balance.planning.pick_place import BUDGET, LIFT, OBJECT_MASS, standard_cycle
 from delta_balance.protocol import Event, Key, TRUE
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped

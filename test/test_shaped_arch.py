@@ -9,9 +9,9 @@ from delta_balance.model.frame_response import (frame_figures, frame_reaction,
                                                 free_force_bound, free_response,
                                                 modal_response)
 from delta_balance.planning.arch import make_arch
-from delta_balance.planning.cycle import (frame_force, FRAME_MARGIN, pick_place_timeline,
-                                          plan_cycle, plan_pick_place, ringing_after,
-                                          standard_cycle)
+from delta_balance.planning.pick_place import (frame_force, FRAME_MARGIN, pick_place_timeline,
+                                               plan_cycle, plan_pick_place, ringing_after,
+                                               standard_cycle)
 from delta_balance.planning.planner import check_limits, join_plans
 from delta_balance.planning.shaped_arch import SERVO_MARGIN, shaped_arch
 import numpy as np
@@ -178,8 +178,8 @@ def test_the_compliant_simulator_keeps_the_budget_and_the_frame_still(robot):
     sample, which the base's acceleration follows at once and the servo does not.
     """
     from delta_balance.commands.cycle import SIM_PERIODS
-    from delta_balance.planning.cycle import shaking_timeline
-    from delta_balance.sim.cycle import simulate_cycle
+    from delta_balance.planning.pick_place import shaking_timeline
+    from delta_balance.sim.pick_place import simulate_cycle
 
     cycle = plan_cycle(robot, *standard_cycle(robot), LIFT, OBJECT, FORCE, 'com_shaped')
     run = simulate_cycle(robot, cycle, frame=robot.frame, periods=SIM_PERIODS)

@@ -16,8 +16,8 @@ import sys
 
 from delta_balance.cli import add_cycle_arguments, positive_float
 from delta_balance.model.description import load_robot
-from delta_balance.planning.cycle import (CLEARANCE, DWELL, plan_cycle, ROW_NOTES, rows,
-                                          standard_cycle)
+from delta_balance.planning.pick_place import (CLEARANCE, DWELL, plan_cycle, ROW_NOTES, rows,
+                                               standard_cycle)
 from delta_balance.planning.shaped_rows import shaped_modes
 import numpy as np
 
@@ -71,7 +71,7 @@ def run(args):
                          clearance=args.clearance) for name in names]
     table = [{**cycle.summary(), 'shaped_modes': shaped_modes(cycle)} for cycle in cycles]
     if args.sim:
-        from delta_balance.sim.cycle import simulate_cycle
+        from delta_balance.sim.pick_place import simulate_cycle
 
         for index, (cycle, row) in enumerate(zip(cycles, table)):
             print(f'simulating {cycle.row} ({index + 1}/{len(cycles)}, '

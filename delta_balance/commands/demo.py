@@ -3,37 +3,34 @@ Run the node suite on the paper's move: planner, sim and monitor, played by a ce
 
 Starts planner_node, sim_node and monitor_node as separate processes through their
 executables with the parameter files of config/, as a launch file would; plays the cell's
-scenario (delta_balance.cell) over the topics; prints the predicted and measured peaks and
+scenario (delta_balance.demo.scenario) over the topics; prints the predicted and measured peaks and
 their reductions; stops the monitor so that it closes its bag, and draws the figures from
 that bag.  Everything goes under --output: the bag, figures/, logs/ and results.json.
 DDS stays on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), in ROS_DOMAIN_ID or, if
 that is not set, a domain chosen from the process id.
 """
 
-import ctypes
 import json
 import os
 from pathlib import Path
 import shutil
 import signal
-import subprocess
 import sys
 import time
 
 from delta_balance.analysis.bags import read_bag
 from delta_balance.analysis.frame_plots import plot_frame_displacements
 from delta_balance.analysis.shaking import measure_moves
-from delta_balance.cell import CellError, move_names, paper_scenario, progress_line, results_table
 from delta_balance.commands.analyze import plot_moves
-from delta_balance.model.description import config_directory, load_robot
-from delta_balance.planning.cycle import ACROSS, BUDGET, LIFT, OBJECT_MASS, standard_cycle
+from delta_balance.demo.processes import NodeProcesses, NODES, ros_environment
+from delta_balance.demo.scenario import (CellError, move_names, paper_scenario, progress_line,
+                                         results_table)
+from delta_balance.model.description import load_robot
+from delta_balance.planning.pick_place import ACROSS, BUDGET, LIFT, OBJECT_MASS, standard_cycle
 
-NODES = ('planner_node', 'sim_node', 'monitor_node')
 # The short cycle section: the standard cycle over the topics, per profile.
 CYCLE_PROFILES = ('platform_quintic', 'com_bangbang', 'com_shaped')
 DEMO_CYCLES = 10
-STOP_TIMEOUT = 15.0  # s for a node to exit after SIGINT before it is killed
-_PR_SET_PDEATHSIG = 1
 
 
 def add_arguments(parser):
@@ -73,12 +70,6 @@ def run(args):
         signal.signal(signal.SIGTERM, previous_sigterm)
     print(f'demo: done in {time.monotonic() - started:.1f} s', flush=True)
     return 0
-
-
-def ros_environment(environ):
-    """Return the ROS variables of every process of the demo: this host, one domain."""
-    return {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-            'ROS_DOMAIN_ID': environ.get('ROS_DOMAIN_ID') or str(os.getpid() % 90 + 5)}
 
 
 def run_nodes(environment, output):
@@ -145,90 +136,6 @@ def report(results, output):
                                           names=move_names(results))
     for path in paths:
         print(f'wrote {path}')
-
-
-class NodeProcesses:
-    """
-    The demo's node processes: started from their executables, stopped in order.
-
-    Each runs in its own process group (a Ctrl-C in the terminal reaches the demo only,
-    which stops them in order) and gets SIGTERM if the demo dies without stopping it.
-    """
-
-    def __init__(self, environment, logs):
-        self.environment = dict(os.environ, **environment)
-        self.logs = logs
-        self.config = config_directory()
-        self.processes = {}
-
-    def start(self, name, parameters=(), namespace=None):
-        """
-        Start executable ``name`` with its parameter file and ``-p`` ``parameters``.
-
-        In ``namespace`` (default /delta) it is known as ``<namespace>/<name>`` here.
-        """
-        params_file = self.config / f'{name}.yaml'
-        if not params_file.is_file():
-            raise FileNotFoundError(f'{params_file}: no parameter file for {name}')
-        command = [executable(name), '--ros-args', '--params-file', str(params_file)]
-        for parameter in parameters:
-            command += ['-p', parameter]
-        key = name
-        if namespace is not None:
-            command += ['-r', f'__ns:=/{namespace.strip("/")}']
-            key = f'{namespace.strip("/")}/{name}'
-        with open(self._log(key), 'wb') as log:
-            self.processes[key] = subprocess.Popen(
-                command, env=self.environment, stdin=subprocess.DEVNULL, stdout=log,
-                stderr=subprocess.STDOUT, process_group=0, preexec_fn=_die_with_parent)
-
-    def _log(self, key):
-        return self.logs / f'{key.replace("/", "_")}.log'
-
-    def stop(self, name):
-        """SIGINT, then SIGKILL after STOP_TIMEOUT; the exit status, told if not 0."""
-        process = self.processes.pop(name)
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-            try:
-                process.wait(STOP_TIMEOUT)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
-        if process.returncode != 0:
-            print(f'demo: {name} exited with status {process.returncode} (see '
-                  f'{self._log(name)})', file=sys.stderr)
-        return process.returncode
-
-    def stop_all(self):
-        """Stop the nodes still running, the last started first."""
-        for name in reversed(list(self.processes)):
-            self.stop(name)
-
-    def check_running(self):
-        """Raise :class:`CellError` if a node has exited: no answer will come from it."""
-        for name, process in self.processes.items():
-            if process.poll() is not None:
-                log = self._log(name)
-                tail = log.read_text(encoding='utf-8', errors='replace').splitlines()[-5:]
-                raise CellError(f'{name} exited with status {process.returncode}; the end of '
-                                f'{log}:\n    ' + '\n    '.join(tail))
-
-
-def executable(name):
-    """Find a node's executable: beside ``delta-balance``, the interpreter, or on PATH."""
-    for folder in (Path(sys.argv[0]).resolve().parent, Path(sys.executable).parent):
-        if os.access(folder / name, os.X_OK):
-            return str(folder / name)
-    found = shutil.which(name)
-    if found is None:
-        raise FileNotFoundError(f'executable {name} not found (is delta_balance installed?)')
-    return found
-
-
-def _die_with_parent():
-    """In the child before exec: get SIGTERM when the demo's process dies (Linux)."""
-    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 def _interrupt(signum, frame):

@@ -2,7 +2,7 @@
 cell_controller: play the demo's scenario, or pick-and-place cycles, over the topics.
 
 Waits until the planner, the sim and the monitor hear each other, then, as a PLC bridge
-would, plays each move of :func:`delta_balance.cell.paper_scenario` (planner settings
+would, plays each move of :func:`delta_balance.demo.scenario.paper_scenario` (planner settings
 through its parameter service, payload latched, goal), waiting for the planner's status,
 the sim's ``accepted`` and ``done`` and the monitor's metrics of that trajectory, and prints
 the table.  With ``--cycles N`` it asks instead for N pick and places between two points,
@@ -17,13 +17,13 @@ import sys
 import time
 
 from delta_balance import protocol
-from delta_balance.cell import (CellError, CycleReport, MoveResult, paper_scenario,
-                                progress_line, results_table)
 from delta_balance.cli import add_cycle_arguments, positive_int
+from delta_balance.demo.scenario import (CellError, CycleReport, MoveResult, paper_scenario,
+                                         progress_line, results_table)
 from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
 from delta_balance.nodes.cycle_request import cycle_message
-from delta_balance.planning.cycle import random_requests, standard_cycle
+from delta_balance.planning.pick_place import random_requests, standard_cycle
 from delta_balance.planning.planner import PROFILES
 from delta_balance.protocol import Event, Key, stamp_seconds, TRUE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus

@@ -24,8 +24,8 @@ from delta_balance.nodes.markers import marker_array
 from delta_balance.planning.trajectory import make_trajectory, SampledTrajectory, TrajectoryError
 from delta_balance.protocol import Event, Key, Source, stamp_seconds
 from delta_balance.sim import DeltaSim
-from delta_balance.sim.model import robot_urdf
 from delta_balance.sim.scene import planned_com_path, robot_scene
+from delta_balance.sim.urdf import robot_urdf
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import numpy as np

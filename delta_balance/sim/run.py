@@ -18,8 +18,8 @@ from delta_balance.model.description import GRAVITY
 from delta_balance.model.dynamics import ShakingPeaks
 from delta_balance.planning.trajectory import make_trajectory
 from delta_balance.sim.frame import FrameMotion, free_vibration_time
-from delta_balance.sim.model import loop_gaps
 from delta_balance.sim.simulator import DeltaSim
+from delta_balance.sim.urdf import loop_gaps
 import numpy as np
 from scipy.spatial.transform import Rotation
 

@@ -4,14 +4,14 @@ The robot as simple primitives at given joint positions: what RViz 2, Foxglove a
 No ROS and no renderer: line segments, polylines, spheres, a disc, an arrow and a label in the
 base frame (m, z up), each with an RGBA colour and a ``scale`` as visualization_msgs/Marker
 reads it, from the closed-form kinematics and the point-mass model.  The rods sit where the
-PyBullet model has them (sim/model.py): two per leg, ``forearm_width`` apart and parallel.
+PyBullet model has them (sim/urdf.py): two per leg, ``forearm_width`` apart and parallel.
 """
 
 from dataclasses import dataclass
 
 from delta_balance.model.kinematics import elbow_positions, forward_kinematics
 from delta_balance.model.mass_model import centre_of_mass
-from delta_balance.sim.model import rod_attachments
+from delta_balance.sim.urdf import rod_attachments
 import numpy as np
 
 FORCE_SCALE = 1.0 / 5000.0  # m of arrow per N of shaking force: 1 m per 5 kN

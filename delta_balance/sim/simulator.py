@@ -19,8 +19,8 @@ from delta_balance.model.dynamics import cross
 from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.sim.bullet import pybullet, quiet
 from delta_balance.sim.frame import CompliantFrame
-from delta_balance.sim.model import (assemble, base_mass, build_delta, link_inertia, loop_gaps,
-                                     platform_inertia)
+from delta_balance.sim.urdf import (assemble, base_mass, build_delta, link_inertia, loop_gaps,
+                                    platform_inertia)
 import numpy as np
 
 SOLVER_ITERATIONS = 50  # for PyBullet's fallback when the Dantzig solver fails

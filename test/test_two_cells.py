@@ -13,8 +13,8 @@ import subprocess
 import sys
 
 from delta_balance.analysis.bags import read_bag
-from delta_balance.cell import CellMove, paper_scenario
-from delta_balance.commands.demo import NodeProcesses, NODES
+from delta_balance.demo.processes import NodeProcesses, NODES
+from delta_balance.demo.scenario import CellMove, paper_scenario
 from delta_balance.nodes.cell_controller import CellController
 from delta_balance.planning.paper import BALANCED, PAPER_MOVE
 import pytest

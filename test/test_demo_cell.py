@@ -11,8 +11,8 @@ them.  The bag that the monitor closes on SIGINT is read back with rosbags.
 import os
 
 from delta_balance import protocol
-from delta_balance.cell import CellMove, paper_scenario
-from delta_balance.commands.demo import NodeProcesses, NODES
+from delta_balance.demo.processes import NodeProcesses, NODES
+from delta_balance.demo.scenario import CellMove, paper_scenario
 from delta_balance.nodes.cell_controller import CellController, status_values
 from delta_balance.nodes.support import with_default_namespace
 from delta_balance.planning.paper import BALANCED, PAPER_MOVE

@@ -8,11 +8,11 @@ from delta_balance import load_robot, plan_move, PlanningError, RobotDescription
 from delta_balance.model.description import config_directory
 from delta_balance.model.frame_response import modal_response
 from delta_balance.planning.arch import CornerPath, distance_to_polyline, make_arch
-from delta_balance.planning.cycle import (BUDGET_TOLERANCE, frame_force, FRAME_MARGIN,
-                                          FRAME_ROWS, frame_settling, no_settling, plan_arch,
-                                          plan_cycle, rows, Settling, within_frame_budget)
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.paper import PAPER_MOVE
+from delta_balance.planning.pick_place import (BUDGET_TOLERANCE, frame_force, FRAME_MARGIN,
+                                               FRAME_ROWS, frame_settling, no_settling, plan_arch,
+                                               plan_cycle, rows, Settling, within_frame_budget)
 from delta_balance.planning.shaped_rows import shaped_modes
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
@@ -140,7 +140,7 @@ def test_on_a_rigid_mount_the_budget_is_the_rigid_one(robot, ends):
 
 def test_the_force_on_the_frame_is_the_compliant_simulators(robot, cycles):
     """One period from rest at the pick: the model's push on the frame against PyBullet's."""
-    from delta_balance.sim.cycle import simulate_cycle
+    from delta_balance.sim.pick_place import simulate_cycle
 
     cycle = cycles['platform_quintic']
     run = simulate_cycle(robot, cycle, frame=robot.frame)
@@ -310,7 +310,7 @@ def test_the_light_robot_gives_the_issue_s_figures(profile, force):
 
 
 def test_the_simulated_cycle_carries_the_object_as_planned(robot, cycles):
-    from delta_balance.sim.cycle import simulate_cycle
+    from delta_balance.sim.pick_place import simulate_cycle
 
     cycle = cycles['platform_quintic']
     run = simulate_cycle(robot, cycle)
