@@ -92,6 +92,9 @@ def test_every_message_of_a_demo_bag_reads_with_rosbags_and_mcap_alike(ros_env, 
                     bytes(rawdata), rclpy_class), connection.topic
             recorded.setdefault(connection.topic, []).append(bytes(rawdata))
             decoded.setdefault(connection.topic, []).append(message)
+    # the client's requests too: the three goals and the cycle request it sent
+    assert [len(recorded.get(f'{protocol.NAMESPACE}/{name}', ()))
+            for name in (protocol.GOAL, protocol.CYCLE)] == [3, 1]
     for topic, messages in published.items():
         message_type = PLANNER_TOPICS[topic.removeprefix(f'{protocol.NAMESPACE}/')]
         assert messages, topic

@@ -40,7 +40,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64, Header, String
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -52,6 +52,7 @@ STREAM_READER = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT
                            history=HistoryPolicy.KEEP_LAST)
 RECORDED_TOPICS = (
     (protocol.GOAL, PointStamped, support.RELIABLE),
+    (protocol.CYCLE, MultiDOFJointState, support.RELIABLE),
     (protocol.PAYLOAD_MASS, Float64, support.LATCHED),
     # The planner's, with the history it keeps: what went out before they matched too.
     (protocol.JOINT_TRAJECTORY, JointTrajectory, support.HISTORY),
