@@ -12,8 +12,9 @@ import math
 from pathlib import Path
 import sys
 
-from delta_balance.errors import DeltaBalanceError
+from delta_balance.model.frame import frame_from_dict
 from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
+from delta_balance.model.schema import check_keys, float_list, RobotDescriptionError
 import numpy as np
 import yaml
 
@@ -51,10 +52,6 @@ _SCHEMA = {
         'forearm_at_elbow': float,
     },
 }
-
-
-class RobotDescriptionError(DeltaBalanceError):
-    """A robot description that cannot describe a working Delta robot."""
 
 
 @dataclass(frozen=True)
@@ -164,7 +161,7 @@ def load_robot(path=None):
 
 def robot_from_dict(data, source='<dict>'):
     """Build a Robot from the parsed YAML, naming the key and value of anything wrong."""
-    _check_keys(data, _SCHEMA, '', optional=('frame',))
+    check_keys(data, _SCHEMA, '', optional=('frame',))
     geometry, joints, masses, split = (data['geometry'], data['joints'], data['masses'],
                                        data['mass_split'])
 
@@ -183,13 +180,13 @@ def robot_from_dict(data, source='<dict>'):
     lengths = {key: positive('geometry', key) for key in
                ('base_radius', 'platform_radius', 'upper_arm_length', 'forearm_length',
                 'forearm_width')}
-    angles = _float_list(geometry['leg_angles_deg'], 'geometry.leg_angles_deg', 3)
+    angles = float_list(geometry['leg_angles_deg'], 'geometry.leg_angles_deg', 3)
     names = tuple(joints['names'])
     if len(names) != 3 or len(set(names)) != 3 or not all(
             isinstance(name, str) and name for name in names):
         raise RobotDescriptionError(
             f'joints.names = {joints["names"]!r} must be three distinct non-empty strings')
-    home = np.array(_float_list(data['home'], 'home', 3))
+    home = np.array(float_list(data['home'], 'home', 3))
     robot = Robot(
         name=data['name'],
         base_radius=lengths['base_radius'],
@@ -248,35 +245,4 @@ def _check_reach(robot):
 def _frame(data):
     if 'frame' not in data:
         return None
-    from delta_balance.model.frame import frame_from_dict  # it imports this module
     return frame_from_dict(data['frame'])
-
-
-def _check_keys(data, schema, prefix, optional=()):
-    if not isinstance(data, dict):
-        raise RobotDescriptionError(f'{prefix or "the description"} must be a mapping, '
-                                    f'not {data!r}')
-    unknown = sorted(set(data) - set(schema) - set(optional))
-    if unknown:
-        raise RobotDescriptionError(f'unknown key {prefix}{unknown[0]} = {data[unknown[0]]!r}')
-    for key, kind in schema.items():
-        name = prefix + key
-        if key not in data:
-            raise RobotDescriptionError(f'missing key {name}')
-        value = data[key]
-        if isinstance(kind, dict):
-            _check_keys(value, kind, name + '.')
-        elif kind is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
-                raise RobotDescriptionError(f'{name} = {value!r} must be a finite number')
-        elif not isinstance(value, kind):
-            raise RobotDescriptionError(f'{name} = {value!r} must be a {kind.__name__}')
-
-
-def _float_list(values, name, length):
-    if len(values) != length or not all(
-            isinstance(value, (int, float)) and not isinstance(value, bool)
-            and math.isfinite(value) for value in values):
-        raise RobotDescriptionError(f'{name} = {values!r} must be {length} finite numbers')
-    return [float(value) for value in values]

@@ -9,7 +9,7 @@ rigid frame: ``Robot.frame`` is None.
 from dataclasses import dataclass
 import math
 
-from delta_balance.model.description import _check_keys, _float_list, RobotDescriptionError
+from delta_balance.model.schema import check_keys, float_list, RobotDescriptionError
 import numpy as np
 
 MAX_MODES = 3
@@ -78,7 +78,7 @@ def highest_frequency(frame):
 
 def frame_from_dict(data):
     """Build a Frame from the parsed ``frame`` section, naming the key and value of any fault."""
-    _check_keys(data, _SCHEMA, 'frame.')
+    check_keys(data, _SCHEMA, 'frame.')
 
     def check(name, value, allowed, valid):
         if not valid:
@@ -93,8 +93,8 @@ def frame_from_dict(data):
     modes = []
     for index, mode in enumerate(data['modes']):
         name = f'frame.modes[{index}]'
-        _check_keys(mode, _MODE_SCHEMA, name + '.')
-        direction = np.array(_float_list(mode['direction'], name + '.direction', 3))
+        check_keys(mode, _MODE_SCHEMA, name + '.')
+        direction = np.array(float_list(mode['direction'], name + '.direction', 3))
         length = np.linalg.norm(direction)
         check(name + '.direction', mode['direction'], 'of non-zero length', length > 0.0)
         check(name + '.frequency', mode['frequency'], '> 0', mode['frequency'] > 0.0)
