@@ -9,7 +9,8 @@ thin wrappers around it.
 
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import load_robot, Robot, RobotDescriptionError
-from delta_balance.planning.planner import Plan, plan_move, PROFILES
+from delta_balance.planning.move import plan_move
+from delta_balance.planning.planner import Plan, PROFILES
 from delta_balance.planning.sampling import PlanningError
 
 __all__ = ['DeltaBalanceError', 'load_robot', 'plan_move', 'Plan', 'PlanningError',

@@ -18,8 +18,8 @@ from delta_balance.model.dynamics import peak_magnitude
 from delta_balance.model.frame import Frame, FrameMode
 from delta_balance.model.frame_response import frame_reaction
 from delta_balance.model.kinematics import inverse_kinematics
+from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE, SHAPED
-from delta_balance.planning.planner import plan_move
 from delta_balance.sim import DeltaSim, simulate
 import numpy as np
 import pytest

@@ -14,8 +14,8 @@ from delta_balance.model.frame_response import (band_count, frame_figures, frame
                                                 oscillator_response,
                                                 residual_amplitude, residual_spectrum,
                                                 settling_time)
+from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import PAPER_MOVE, summary
-from delta_balance.planning.planner import plan_move
 from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
 import pytest

@@ -9,8 +9,8 @@ import math
 
 from delta_balance.model.description import RobotDescriptionError
 from delta_balance.model.frame_response import modal_response, residual_spectrum
+from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import BALANCED, BASELINE, PAPER_MOVE
-from delta_balance.planning.planner import plan_move
 import numpy as np
 
 SWEEP_DIRECTION = np.array([1.0, 0.0, 0.0])

@@ -9,8 +9,9 @@ import json
 
 from delta_balance.cli import point, positive_float
 from delta_balance.model.description import load_robot
+from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import summary
-from delta_balance.planning.planner import plan_move, PROFILES
+from delta_balance.planning.planner import PROFILES
 import numpy as np
 
 

@@ -11,8 +11,9 @@ the base centre, with one camera for every profile of a move.
 from delta_balance.cli import point, positive_float
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import load_robot
+from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import BALANCED, PAPER_MOVE
-from delta_balance.planning.planner import plan_move, PROFILES
+from delta_balance.planning.planner import PROFILES
 
 
 def add_arguments(parser):

@@ -29,9 +29,10 @@ from delta_balance.model.kinematics import forward_kinematics
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import parameters, support
 from delta_balance.nodes.cycle_request import read_cycle_message
+from delta_balance.planning.move import plan_move
 from delta_balance.planning.pick_place import (DWELL, frame_force, FRAME_ROWS, pick_place_timeline,
                                                plan_pick_place)
-from delta_balance.planning.planner import plan_move, PROFILES
+from delta_balance.planning.planner import PROFILES
 from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped

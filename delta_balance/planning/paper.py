@@ -8,7 +8,7 @@ Geng, Arakelian & Chablat (2020) move the platform of their example robot from
 from dataclasses import dataclass
 
 from delta_balance.model.frame_response import frame_figures
-from delta_balance.planning.planner import plan_move
+from delta_balance.planning.move import plan_move
 import numpy as np
 
 

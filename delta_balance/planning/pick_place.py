@@ -22,7 +22,8 @@ from delta_balance.model.dynamics import peak_magnitude
 from delta_balance.model.frame_response import frame_figures, frame_reaction, modal_response
 from delta_balance.planning.arch import CornerPath, make_arch
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
-from delta_balance.planning.planner import join_plans, plan_move, PROFILES
+from delta_balance.planning.move import plan_move
+from delta_balance.planning.planner import join_plans, PROFILES
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError
 from delta_balance.planning.shaped_arch import FRAME_MARGIN, MAX_TIGHTENINGS, shaped_arch
 from delta_balance.planning.shaped_rows import SHAPED_ROW_NOTES, SHAPED_ROWS

@@ -22,8 +22,8 @@ from delta_balance.model.frame_response import (band_count, frame_figures, frame
                                                 frame_reaction_basis)
 from delta_balance.model.mass_model import centre_of_mass, PointMasses
 from delta_balance.planning.budget import MAX_DURATION
-from delta_balance.planning.planner import (check_limits, join_plans, LimitError, plan_law,
-                                            plan_move)
+from delta_balance.planning.move import plan_move
+from delta_balance.planning.planner import check_limits, join_plans, LimitError, plan_law
 from delta_balance.planning.sampling import PlanningError, sample_times
 from delta_balance.planning.shaped import (CHECK_SLACK, frequency_band, lp_band_count, on_rest,
                                            piecewise_linear_law, POLYGON_SIDES,

@@ -7,8 +7,8 @@ platform quintic's and the CoM bang-bang's own points (their peak and their wors
 
 from dataclasses import dataclass
 
+from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import PAPER_MOVE, PAPER_PAYLOADS
-from delta_balance.planning.planner import plan_move
 from delta_balance.planning.shaped import band_residuals, shaped_law
 import numpy as np
 

@@ -25,7 +25,8 @@ from delta_balance.planning.budget import searched_duration
 from delta_balance.planning.input_shaping import frame_shaper, shape_command, Shaper
 from delta_balance.planning.jerk_limited import (ruckig_budget_plan, ruckig_samples,
                                                  ruckig_trajectory)
-from delta_balance.planning.planner import Plan, plan_move, plan_platform_path
+from delta_balance.planning.move import plan_move
+from delta_balance.planning.planner import Plan, plan_platform_path
 from delta_balance.planning.sampling import sample_times
 from delta_balance.planning.time_laws import TIME_LAWS
 from delta_balance.planning.topp import sampled_timing, time_optimal_timing

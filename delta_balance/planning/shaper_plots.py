@@ -9,8 +9,8 @@ exact response (model/frame_response.residual_spectrum).
 """
 
 from delta_balance.model.frame_response import residual_spectrum
+from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import PAPER_MOVE, SHAPED
-from delta_balance.planning.planner import plan_move
 from delta_balance.planning.shaped_rows import line_plan, shaped_move
 import numpy as np
 

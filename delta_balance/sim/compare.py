@@ -16,9 +16,10 @@ from delta_balance.model.frame import Frame
 from delta_balance.model.frame_response import frame_figures, settling_time
 from delta_balance.model.kinematics import leg_geometry
 from delta_balance.model.mass_model import PointMasses
+from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import (BALANCED, BASELINE, PAPER_MOVE, PAPER_PAYLOADS,
                                           reduction, SHAPED)
-from delta_balance.planning.planner import Plan, plan_move
+from delta_balance.planning.planner import Plan
 from delta_balance.planning.shaped_rows import shaped_move
 from delta_balance.sim.run import SimResult, simulate
 import numpy as np
