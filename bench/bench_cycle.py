@@ -19,7 +19,7 @@ import time
 
 from delta_balance import load_robot
 from delta_balance.planning.pick_place import (BUDGET, LIFT, OBJECT_MASS, plan_cycle,
-                                               plan_pick_place, random_requests, rows,
+                                               plan_pick_place, random_requests, ROWS,
                                                standard_cycle)
 import numpy as np
 
@@ -63,7 +63,7 @@ def main():
           f'on the frame at most {force:.1f} N')
     pick, place = standard_cycle(robot)
     print(f'\nplan_cycle, standard cycle, median of {REPEATS} runs:')
-    for row in rows():
+    for row in ROWS:
         times = []
         for _ in range(REPEATS):
             start = time.perf_counter()

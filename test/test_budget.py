@@ -101,7 +101,7 @@ def test_an_unreachable_goal_is_refused_by_name(robot):
 
 @pytest.mark.parametrize('power', [2.0, 3.0])
 def test_the_search_of_a_law_that_changes_with_the_duration(power):
-    """The com_shaped seam, with stand-in peaks A / T^p: the root is (A / F)^(1 / p)."""
+    """The shaped laws' search, with stand-in peaks A / T^p: the root is (A / F)^(1 / p)."""
     def peak_at(duration):
         return 40.0 / duration ** power
 
@@ -113,7 +113,7 @@ def test_the_search_of_a_law_that_changes_with_the_duration(power):
 
 
 def test_the_searched_timing_agrees_with_the_closed_form(robot, monkeypatch):
-    """The com_shaped route (a root search) on a law that scales: the closed form's answer."""
+    """The shaped laws' route (a root search) on a law that scales: the closed form's answer."""
     from delta_balance.planning import budget
 
     closed = budget_timing(robot, START, GOAL, 1000.0, 4.0, 'platform_quintic')

@@ -12,7 +12,7 @@ from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.paper import PAPER_MOVE
 from delta_balance.planning.pick_place import (BUDGET_TOLERANCE, frame_force, FRAME_MARGIN,
                                                FRAME_ROWS, frame_settling, no_settling, plan_arch,
-                                               plan_cycle, rows, Settling, within_frame_budget)
+                                               plan_cycle, ROWS, Settling, within_frame_budget)
 from delta_balance.planning.shaped_rows import shaped_modes
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
@@ -32,7 +32,7 @@ def ends(robot):
 
 @pytest.fixture(scope='module')
 def cycles(robot, ends):
-    return {row: plan_cycle(robot, *ends, LIFT, OBJECT, FORCE, row) for row in rows()}
+    return {row: plan_cycle(robot, *ends, LIFT, OBJECT, FORCE, row) for row in ROWS}
 
 
 def bangbang_duration(plan, force=FORCE):

@@ -16,7 +16,7 @@ import sys
 
 from delta_balance.cli import add_cycle_arguments, positive_float
 from delta_balance.model.description import load_robot
-from delta_balance.planning.pick_place import (CLEARANCE, DWELL, plan_cycle, ROW_NOTES, rows,
+from delta_balance.planning.pick_place import (CLEARANCE, DWELL, plan_cycle, ROW_NOTES, ROWS,
                                                standard_cycle)
 from delta_balance.planning.shaped_rows import shaped_modes
 import numpy as np
@@ -40,7 +40,7 @@ SIM_COLUMNS = (('sim cycle s', 'sim_cycle_time', 11, '.4f'),
 def add_arguments(parser):
     add_cycle_arguments(parser)
     parser.add_argument('--profiles', type=_names, default=None, metavar='A,B,...',
-                        help=f'rows to plan (default all: {",".join(rows())})')
+                        help=f'rows to plan (default all: {",".join(ROWS)})')
     parser.add_argument('--dwell', type=float, default=DWELL, metavar='S',
                         help=f'gripper time at the pick and at the place, s (default {DWELL:g})')
     parser.add_argument('--rigid', action='store_true',
@@ -65,7 +65,7 @@ def run(args):
     pick, place = standard_cycle(robot)
     pick = pick if args.pick is None else args.pick
     place = place if args.place is None else args.place
-    names = rows() if args.profiles is None else args.profiles
+    names = ROWS if args.profiles is None else args.profiles
     cycles = [plan_cycle(robot, pick, place, args.lift, args.object_mass,
                          args.max_shaking_force, row=name, dwell=args.dwell, rate=args.rate,
                          clearance=args.clearance) for name in names]

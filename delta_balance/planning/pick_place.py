@@ -23,7 +23,7 @@ from delta_balance.model.frame_response import frame_figures, frame_reaction, mo
 from delta_balance.planning.arch import CornerPath, make_arch
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.move import plan_move
-from delta_balance.planning.planner import join_plans, PROFILES
+from delta_balance.planning.planner import join_plans
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError
 from delta_balance.planning.shaped_arch import FRAME_MARGIN, MAX_TIGHTENINGS, shaped_arch
 from delta_balance.planning.shaped_rows import SHAPED_ROW_NOTES, SHAPED_ROWS
@@ -68,11 +68,6 @@ def _blended(robot, arch, payload, force, rate, clearance):
     return (time_optimal_plan(robot, CornerPath(arch.corners, clearance), payload, force, rate),)
 
 
-# Rows planned in segments by a planner profile (a row whose profile is not in
-# planner.PROFILES is left out by rows()), and the profile each is named after.
-SEGMENT_PROFILES = {'platform_quintic': 'platform_quintic',
-                    'platform_bangbang': 'platform_bangbang', 'com_bangbang': 'com_bangbang',
-                    'com_shaped_segments': 'com_shaped'}
 # Rows that plan to the budget on the frame themselves (the others to a rigid-base budget,
 # searched so that the frame's force is within the budget: within_frame_budget).
 FRAME_ROWS = frozenset({'com_shaped'})
@@ -119,11 +114,6 @@ def random_requests(robot, count, seed, ends=None):
     ends = np.array(standard_cycle(robot) if ends is None else ends, dtype=float)
     return [tuple(ends + rng.uniform(-1.0, 1.0, (2, 3)) * RANDOM_WINDOW)
             for _ in range(count)]
-
-
-def rows():
-    """Return the rows available now, in table order (a segment row needs its profile)."""
-    return tuple(row for row in ROWS if SEGMENT_PROFILES.get(row, PROFILES[0]) in PROFILES)
 
 
 @dataclass(frozen=True)
@@ -285,8 +275,8 @@ def plan_arch(robot, arch, payload, max_shaking_force, row='com_bangbang', rate=
     A row of FRAME_ROWS counts the ``ringing`` (a FrameState) that the frame starts with in
     the force on the frame; the other rows plan as from rest.
     """
-    if row not in rows():
-        raise PlanningError(f'unknown cycle row {row!r}; known: {", ".join(rows())}')
+    if row not in ROWS:
+        raise PlanningError(f'unknown cycle row {row!r}; known: {", ".join(ROWS)}')
     check_payload(robot, payload)
     extra = {'ringing': ringing} if row in FRAME_ROWS else {}
     plans = ROWS[row](robot, arch, payload, max_shaking_force, rate, clearance, **extra)
