@@ -11,6 +11,7 @@ import importlib
 import sys
 
 from delta_balance.errors import DeltaBalanceError
+from delta_balance.planning.pick_place import ACROSS, BUDGET, LIFT, OBJECT_MASS
 
 COMMANDS = ('plan', 'compare', 'cycle', 'analyze', 'render', 'demo')
 
@@ -77,8 +78,6 @@ def positive_int(text):
 
 def add_cycle_arguments(parser):
     """Add the options of a pick-and-place cycle, the standard cycle by default."""
-    from delta_balance.planning.pick_place import ACROSS, BUDGET, LIFT, OBJECT_MASS
-
     parser.add_argument('--pick', type=point, metavar='X,Y,Z',
                         help=f'pick point, m (default: home - ({ACROSS / 2:g}, 0, 0))')
     parser.add_argument('--place', type=point, metavar='X,Y,Z',
