@@ -38,7 +38,7 @@ from trajectory_msgs.msg import JointTrajectory
 # one in make test.
 STARTUP_RUNS = int(os.environ.get('DELTA_BALANCE_BAG_RUNS', '1'))
 CLIENT_TIMEOUT = 60.0  # s for the nodes to start and both goals to be planned
-RETRY_PERIOD = 0.5  # s between two sends of a goal refused as transient, as the README's client
+RETRY_PERIOD = 0.5  # s between two sends of a goal refused as transient, as examples/send_goal.py
 PLANNER_TOPICS = {protocol.JOINT_TRAJECTORY: JointTrajectory,
                   protocol.OBJECT_SCHEDULE: JointTrajectory,
                   protocol.PLANNER_STATUS: DiagnosticArray}
@@ -84,7 +84,7 @@ def test_every_message_of_a_demo_bag_reads_with_rosbags_and_mcap_alike(ros_env, 
     recorded, decoded = {}, {}
     with Reader(bag) as reader:
         for connection, _, rawdata in reader.messages():
-            message = TYPESTORE.deserialize_cdr(rawdata, connection.msgtype)  # README's loop
+            message = TYPESTORE.deserialize_cdr(rawdata, connection.msgtype)  # rosbags' loop
             rclpy_class = message_class(connection.msgtype)
             # field for field what rclpy reads of the same bytes
             assert deserialize_message(bytes(TYPESTORE.serialize_cdr(

@@ -8,7 +8,7 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 # Explicit paths, so the result does not depend on the working directory.
 PATHS = [str(p) for p in (REPO / 'delta_balance', REPO / 'test', REPO / 'bench',
-                          REPO / 'setup.py') if p.exists()]
+                          REPO / 'examples', REPO / 'setup.py') if p.exists()]
 
 
 @pytest.mark.flake8

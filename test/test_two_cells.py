@@ -2,8 +2,8 @@
 Two complete cells side by side in one ROS domain, and a client that starts with its nodes.
 
 Both run the real executables as processes.  A namespace keeps a cell's topics apart: a goal
-to one moves only that one, and each monitor records only its own cell.  The start-up client
-is the README's controller snippet, run as it is printed there.
+to one moves only that one, and each monitor records only its own cell.  The start-up clients
+are examples/send_goal.py and examples/cycle_client.py, run as a user runs them.
 """
 
 import os
@@ -22,10 +22,10 @@ import rclpy
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 
-REPO = Path(__file__).resolve().parent.parent
+EXAMPLES = Path(__file__).resolve().parent.parent / 'examples'
 CELLS = ('cell_a', 'cell_b')
 STARTUP_RUNS = 20
-CLIENT_TIMEOUT = 120.0  # s for the README client to see its first move measured
+CLIENT_TIMEOUT = 120.0  # s for the example client to see its first move measured
 
 
 @pytest.fixture
@@ -87,15 +87,9 @@ def test_a_goal_to_one_cell_moves_only_that_cell_and_each_monitor_records_its_ow
                                       if connection.msgcount}
 
 
-def readme_client(after='A cell controller (a PLC bridge, a script) talks to the suite'):
-    """Return a README controller snippet: the first python block after ``after``."""
-    readme = (REPO / 'README.md').read_text(encoding='utf-8')
-    return re.search(r'```python\n(.*?)```', readme[readme.index(after):], re.S).group(1)
-
-
-def run_with_the_nodes(code, environment, folder):
-    """Start ``code`` and the nodes at the same moment; return its exit status and output."""
-    client = subprocess.Popen([sys.executable, '-c', code], env=environment,
+def run_with_the_nodes(example, environment, folder):
+    """Start examples/``example`` and the nodes at the same moment; return its status, output."""
+    client = subprocess.Popen([sys.executable, str(EXAMPLES / example)], env=environment,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                               cwd=folder)
     nodes = NodeProcesses(dict(os.environ, **environment), folder)
@@ -112,16 +106,15 @@ def run_with_the_nodes(code, environment, folder):
 
 @pytest.mark.parametrize('run', range(STARTUP_RUNS))
 def test_a_client_that_starts_with_the_nodes_measures_its_first_move(run, ros_env, tmp_path):
-    returncode, output = run_with_the_nodes(readme_client(), ros_env, tmp_path)
+    returncode, output = run_with_the_nodes('send_goal.py', ros_env, tmp_path)
     assert returncode == 0, output
     assert 'planned 4.0 kg' in output, output
     metrics = re.search(r"^\{'trajectory_id'.*\}$", output, re.M)
     assert metrics is not None and "'interrupted': 'false'" in metrics.group(0), output
 
 
-def test_the_readme_cycle_client_gets_three_cycles_queued_back_to_back(ros_env, tmp_path):
-    returncode, output = run_with_the_nodes(readme_client('### Cycles over the topics'),
-                                            ros_env, tmp_path)
+def test_the_cycle_client_example_gets_three_cycles_queued_back_to_back(ros_env, tmp_path):
+    returncode, output = run_with_the_nodes('cycle_client.py', ros_env, tmp_path)
     assert returncode == 0, output
     answers = [line.split() for line in output.splitlines() if line.startswith('queued ')]
     # consecutive requests (the planner counts the transient refusals before them too)
