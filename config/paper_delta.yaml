@@ -1,5 +1,5 @@
 # The example Delta robot of Geng, Arakelian & Chablat, "Shaking force balancing of the
-# Delta robot", ASME IDETC 2020 (see method.md): a, b, masses and leg angles from the paper;
+# Delta robot", ASME IDETC 2020 (see doc/method.md): a, b, masses and leg angles from the paper;
 # R and r are not given there (only lambda = R - r = 0.4 m), we take R = 0.5 m, r = 0.1 m.
 # Units: metres, kilograms, radians, seconds, newton-metres.
 name: paper_delta
@@ -36,7 +36,7 @@ masses:
   platform: 3.0             # platform without payload
   payload_max: 10.0         # rated payload, kg
 
-# Point-mass substitution (method.md, "Mass model"): the share of each link's mass that
+# Point-mass substitution (doc/method.md, "Mass model"): the share of each link's mass that
 # sits at its distal end.  upper arm: share at the elbow B (the rest stays at A);
 # forearm: share at the elbow B (the rest at the platform joint C).
 mass_split:

@@ -9,7 +9,7 @@ import pytest
 
 
 def test_moving_mass_is_every_link_but_the_base_shares(robot):
-    # m1 lumped at the elbow: every kilogram of the links moves (method.md).
+    # m1 lumped at the elbow: every kilogram of the links moves (doc/method.md).
     assert PointMasses.of(robot).total == pytest.approx(3 * (2.3 + 5.2) + 3.0)
     assert PointMasses.of(robot, payload=4.0).total == pytest.approx(3 * (2.3 + 5.2) + 7.0)
 

@@ -33,7 +33,7 @@ def test_reduction_against_the_quintic_is_the_papers(robot, payload):
 def test_the_com_stays_on_its_straight_line(robot, payload):
     plan = paper_plan(robot, payload=payload)
     assert plan.max_com_path_deviation < 1e-9
-    # ... and the platform does not: its path bends (method.md, step 3).
+    # ... and the platform does not: its path bends (doc/method.md, step 3).
     assert plan.max_platform_path_deviation > 1e-5
 
 

@@ -1,7 +1,7 @@
 """
 The demo's production cell: the moves it plays, and the table of what they shook (no ROS).
 
-The scenario is the paper's move (method.md, "The paper's example and claims") as a cell
+The scenario is the paper's move (doc/method.md, "The paper's example and claims") as a cell
 controller would play it over the topics: a homing move to the start first (a move of zero
 length: it proves the whole chain answers), then the move with the baseline profile, the
 balanced one and the frame-shaped one, empty and with 4 kg, each followed by the move back

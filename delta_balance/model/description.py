@@ -60,7 +60,7 @@ class RobotDescriptionError(DeltaBalanceError):
 @dataclass(frozen=True)
 class Robot:
     """
-    A three-legged Delta robot with parallelogram forearms (method.md, "Geometry").
+    A three-legged Delta robot with parallelogram forearms (doc/method.md, "Geometry").
 
     Lengths in m, angles in rad, masses in kg.  ``leg_angles`` are theta_i; the
     point-mass split puts ``m1B = upper_arm_at_elbow * m1`` at each elbow B_i and
@@ -101,7 +101,7 @@ class Robot:
                          np.zeros(3)], axis=1)
 
     def platform_mass_with(self, payload):
-        """Return mp = m_platform + m_payload (method.md, "Payload")."""
+        """Return mp = m_platform + m_payload (doc/method.md, "Payload")."""
         check_payload(self, payload)
         return self.platform_mass + payload
 

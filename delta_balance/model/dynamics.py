@@ -4,7 +4,7 @@ Point-mass dynamics: joint torques and the wrench that the robot puts on its fra
 Sign convention: the *shaking* force and moment are the wrench that the moving links put
 on the base, about the base centre O, minus the static (gravity) wrench of the same
 configuration: F_sh = -M S'' and M_sh = -sum_k m_k p_k x p_k''.  Rotational inertia of the
-links is not in the point-mass model (method.md, "Mass model"); the simulator has it.
+links is not in the point-mass model (doc/method.md, "Mass model"); the simulator has it.
 """
 
 from dataclasses import dataclass

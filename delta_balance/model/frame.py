@@ -2,7 +2,7 @@
 The frame the robot hangs from, as up to three damped modes (the ``frame`` description key).
 
 Mode k obeys x'' + 2 zeta w x' + w^2 x = (f . d_k) / m_k, with f the force the robot puts on
-the frame, weight excluded (method.md, "Frame mode").  A description without ``frame`` has a
+the frame, weight excluded (doc/method.md, "Frame mode").  A description without ``frame`` has a
 rigid frame: ``Robot.frame`` is None.
 """
 

@@ -1,7 +1,7 @@
 """
 Closed-form kinematics of the Delta robot, vectorised over any number of points.
 
-Conventions (method.md, "Geometry"): base frame O at the centre of the base, z up; leg i
+Conventions (doc/method.md, "Geometry"): base frame O at the centre of the base, z up; leg i
 at angle theta_i with radial unit vector u_i; A_i = R u_i; C_i = P + r u_i; the actuated
 angle alpha_i is the upper arm's elevation, so B_i = A_i + a (cos alpha_i u_i + sin alpha_i e_z).
 Arrays of points have shape (..., 3); per-leg arrays have shape (..., 3 legs, 3).

@@ -1,5 +1,5 @@
 """
-Point-mass model of the moving links (method.md, "Mass model").
+Point-mass model of the moving links (doc/method.md, "Mass model").
 
 Each elbow B_i carries m_B = m1B + m2B, each platform joint C_i carries m2C, and the
 platform centre P carries mp = m_platform + payload.  The masses left at A_i never move.

@@ -2,7 +2,7 @@
 The shortest duration of a move whose peak shaking force stays within a budget.
 
 For a law that does not change with the duration T, the geometric path is fixed: velocities
-scale as 1/T and the shaking force, purely dynamic, as 1/T^2 (method.md, "Budget timing").
+scale as 1/T and the shaking force, purely dynamic, as 1/T^2 (doc/method.md, "Budget timing").
 One plan then gives the duration in closed form, T = T0 sqrt(F0 / F), next to the closed-form
 bounds of the velocity and torque limits (planner.duration_bounds).  A law that changes with
 T (``com_shaped``, shaped against the frame's modes) needs a root search instead.

@@ -4,7 +4,7 @@ Rest-to-rest moves planned as a straight line of either the CoM or the platform.
 A profile is ``<path>_<law>``: the point that moves on a straight line ('com', the paper's
 method, or 'platform', the usual way a Delta is commanded) and the time law of
 :data:`time_laws.TIME_LAWS` it follows.  ``com_bangbang`` is the paper's method and
-``platform_quintic`` its baseline (method.md, "Planning a move").
+``platform_quintic`` its baseline (doc/method.md, "Planning a move").
 """
 
 from dataclasses import dataclass, fields, replace

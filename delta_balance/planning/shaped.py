@@ -2,10 +2,10 @@
 The vibration-aware CoM time law ``shaped``: the least peak |sigma''| that leaves the frame still.
 
 On a straight CoM line the force on the frame is f(t) = -M D sigma''(t / T) / T^2, so the
-residual vibration of every frame mode after the move is linear in sigma'' (method.md, "Residual
-is linear in the law").  With sigma'' piecewise linear between the plan's sample nodes, the law
-of least peak whose residuals stay below a tolerance over each mode's frequency band, optionally
-under a jerk bound, is a linear program (issue 11).
+residual vibration of every frame mode after the move is linear in sigma'' (doc/method.md,
+"Residual is linear in the law").  With sigma'' piecewise linear between the plan's sample
+nodes, the law of least peak whose residuals stay below a tolerance over each mode's frequency
+band, optionally under a jerk bound, is a linear program (issue 11).
 """
 
 from dataclasses import dataclass, replace

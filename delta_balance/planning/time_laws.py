@@ -15,7 +15,7 @@ import numpy as np
 @dataclass(frozen=True)
 class BangBang:
     """
-    Constant acceleration, then constant deceleration (method.md, "Planning a move").
+    Constant acceleration, then constant deceleration (doc/method.md, "Planning a move").
 
     sigma = 2 tau^2 for tau <= 1/2 and -1 + 4 tau - 2 tau^2 after: the smallest peak
     acceleration, 4, of any rest-to-rest law; its acceleration steps (infinite jerk).

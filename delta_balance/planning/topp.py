@@ -2,7 +2,7 @@
 Least-time timing of a platform path under the shaking-force budget and the joint limits.
 
 Along a path P(s), with u = s'' and x = s'^2, the CoM acceleration is S'' = S_s u + S_ss x
-and the point-mass joint torques are tau = a(s) u + b(s) x + c(s) (method.md, "TOPP with a
+and the point-mass joint torques are tau = a(s) u + b(s) x + c(s) (doc/method.md, "TOPP with a
 force budget"): both linear in (u, x), the form of toppra's linear constraints.  The
 coefficients come from the point-mass model evaluated with s as time: with the platform at
 rest (c), moving at dP/ds with no acceleration of s (b + c), and accelerating along dP/ds

@@ -1,7 +1,7 @@
 """
 The compliant frame of the simulator: the robot's base held by the frame's modes.
 
-Mode k (unit direction d_k, frequency f_k, damping zeta_k, modal mass m_k; method.md, "Frame
+Mode k (unit direction d_k, frequency f_k, damping zeta_k, modal mass m_k; doc/method.md, "Frame
 mode") is a prismatic joint along d_k in a chain from a fixed root, and the robot's base is
 fixed to the chain's last link.  The links only translate along orthogonal directions, so
 the joint-space mass matrix is diagonal: root first in falling modal mass, joint j carries

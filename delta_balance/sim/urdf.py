@@ -7,7 +7,7 @@ apart along the arm's axis).  The platform is a separate body; each rod's lower 
 to it by a point-to-point constraint, which closes the loops.  Because the two rods of a leg
 stay parallel, the platform keeps its orientation, as on a real Delta.
 
-Link masses and centres of mass follow the description's point-mass split (method.md,
+Link masses and centres of mass follow the description's point-mass split (doc/method.md,
 "Mass model"): an upper arm of mass m1 has its CoM at ``upper_arm_at_elbow * a`` from A_i,
 each rod of mass m2 / 2 at ``(1 - forearm_at_elbow) * b`` from the elbow, so the linear
 momentum of the simulated robot is that of the model.  The description has no rotational
@@ -178,7 +178,7 @@ def robot_urdf(robot):
     URDF text of the base, the arms and the rods (no collision shapes: none can touch).
 
     Each leg's joint frame has x = u_i, so the arm turns about -y = -v_i: a positive angle
-    lifts it, as alpha_i does (method.md, "Geometry").
+    lifts it, as alpha_i does (doc/method.md, "Geometry").
     """
     a, b = robot.upper_arm_length, robot.forearm_length
     masses, inertias = link_inertia(robot, robot.platform_mass)
