@@ -1,5 +1,5 @@
 """
-The input shapers' robustness on the paper's move, and the README's figure of it.
+The input shapers' robustness on the paper's move, and doc/frame-and-shaping.md's figure of it.
 
 Writes doc/shaper_robustness.png (or the path given as the first argument) and prints the
 residual on the 20 Hz mode at frequency errors from -30 % to +30 % for com_shaped, Ruckig

@@ -2,7 +2,7 @@
 Figures of the frame: a move's residual against a mode's frequency; measured displacements.
 
 The sweep: one mode along x, with the damping and modal mass of the robot's first frame
-mode, swept in frequency under the paper's move (the README's frame section).
+mode, swept in frequency under the paper's move (doc/frame-and-shaping.md).
 """
 
 import math

@@ -4,8 +4,8 @@ The cycle request of the ``cycle`` topic: build one, and read one back (or say w
 A sensor_msgs/MultiDOFJointState in the base frame, whose ``joint_names`` are
 :data:`protocol.CYCLE_ENTRIES`: the pick and the place (tool positions, m), the lift above
 them (translation (0, 0, lift)), every rotation the identity, and the object's weight as the
-pick's wrench (force.z = -object_mass g; an empty ``wrench`` means no object).  The README's
-"Cycles over the topics" has the contract.
+pick's wrench (force.z = -object_mass g; an empty ``wrench`` means no object).  The contract
+is in doc/cycles.md, "Cycles over the topics".
 """
 
 import math

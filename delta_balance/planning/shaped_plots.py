@@ -1,5 +1,7 @@
 """
-The README's trade-off of the shaped law: peak shaking force against the residual tolerance.
+The shaped law's trade-off: peak shaking force against the residual tolerance.
+
+It is shown in doc/frame-and-shaping.md.
 
 On the paper's move and the issue's example frame (three modes, +-10 % bands), with the
 platform quintic's and the CoM bang-bang's own points (their peak and their worst residual).

@@ -1,5 +1,7 @@
 """
-The README's robustness figure: residual on the 20 Hz mode against its frequency error.
+The shapers' robustness figure: the 20 Hz mode's residual against its frequency error.
+
+It is shown in doc/frame-and-shaping.md.
 
 On the paper's move: com_shaped (its LP holds the tolerance over f (1 +- u)), and Ruckig
 (jerk unbounded, timed to the move's duration) convolved with the EI and with the ZV shaper
