@@ -10,28 +10,25 @@ topic contract, the refusals and the one-move-at-a-time policy of goals are in t
 
 A plan not in the caches is made in a worker thread, so that the executor stays free and a
 stop ends the node mid-plan; the goals and requests that come meanwhile wait their turn.
+The queue and the chain are :mod:`delta_balance.planning.planner_queue`'s.
 """
 
-from collections import deque, OrderedDict
-from dataclasses import dataclass, replace
 import functools
 import os
 import sys
-import threading
 import time
 
 from delta_balance import protocol
 from delta_balance.analysis.shaking import frame_keys
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import check_payload, load_robot, RobotDescriptionError
-from delta_balance.model.frame_response import FrameState, free_force_bound, free_response
 from delta_balance.model.kinematics import forward_kinematics
-from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import parameters, support
 from delta_balance.nodes.cycle_request import read_cycle_message
-from delta_balance.planning.pick_place import (DWELL, frame_force, FRAME_ROWS, pick_place_timeline,
-                                               plan_pick_place)
+from delta_balance.planning.pick_place import DWELL
 from delta_balance.planning.planner import plan_move, PROFILES
+from delta_balance.planning.planner_queue import (CycleChain, NotReady, plan_request,
+                                                  PlanningQueue, RecentPlans)
 from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
@@ -43,33 +40,11 @@ from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-# s past a move's end before a sim that never answered it is given up on: long enough
-# for a sim that runs late on a loaded machine, short enough after a sim restart.
-IN_FLIGHT_GRACE = 5.0
-# s from planning a cycle request to its first move's stamp, at the earliest: time for the
-# trajectory to reach the sim, so that the stamp holds.
-CYCLE_LEAD = 0.1
-# s ahead of now at the least that a request is planned to start at when the frame still
-# rings (an idle robot, or queued moves about to end): it is planned on the ringing at its
-# start, so that start must come after the planning.
-PLANNING_ALLOWANCE = 0.5
-# Ringing whose free vibration pushes on the frame by less than this share of the budget is
-# taken as rest: the request then needs no PLANNING_ALLOWANCE.
-RINGING_FLOOR = 1e-3
 REQUEST_CACHE_SIZE = 32  # pick and places planned before, whose plans are kept
-SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is there
-# The frame's ringing that a request is planned with, rounded to RINGING_DECIMALS (in m,
-# and in m/s over RINGING_RATE): far below any residual tolerance, so that a request repeated
-# on the same ringing is the same request.
-RINGING_DECIMALS = 10
-RINGING_RATE = 1e3
 # Planned goals kept with their trajectory and status keys: a cell repeats its moves, and a
 # goal seen again (same start, goal, duration or budget, payload, profiles, rate) is not
 # planned again.
 PLAN_CACHE = 64
-# Goals and requests kept while one is planned, as the goal and cycle readers keep (depth 10):
-# of a burst, the oldest are dropped unanswered.
-WAITING = 10
 STOP_ACK_TIMEOUT = 0.5  # s for the answer to a request that a stop interrupted to be acked
 PARAMETERS = (
     parameters.ROBOT_CONFIG,
@@ -93,43 +68,6 @@ PARAMETERS = (
 )
 
 
-class NotReady(DeltaBalanceError):
-    """The cell cannot take a move now (no current state, no sim, busy): try again later."""
-
-
-class RecentPlans:
-    """The latest plans by everything they depend on: a cell repeats its moves."""
-
-    def __init__(self, size):
-        self._size = size
-        self._plans = OrderedDict()
-
-    def get(self, key):
-        """Return the plan of ``key`` (None if not kept), now the most recent."""
-        plan = self._plans.get(key)
-        if plan is not None:
-            self._plans.move_to_end(key)
-        return plan
-
-    def put(self, key, plan):
-        self._plans[key] = plan
-        self._plans.move_to_end(key)
-        if len(self._plans) > self._size:
-            self._plans.popitem(last=False)
-
-
-@dataclass
-class Planning:
-    """A plan being made in the worker, and what the executor does with it when it is."""
-
-    plans: RecentPlans
-    key: tuple
-    then: object  # then(plan), in the executor
-    refuse: object  # refuse(error), in the executor
-    plan: object = None
-    error: Exception = None
-
-
 class PlannerNode(Node):
     """Goals in, trajectories and one status per goal out; the planning is the library's."""
 
@@ -141,14 +79,13 @@ class PlannerNode(Node):
         self._payload = 0.0
         self._joint_state = None
         self._joint_state_ns = None  # when it was received, system clock (as DDS stamps it)
-        self._in_flight = None  # the sim's trajectory_id of the move sent ('' until accepted)
-        self._in_flight_deadline = 0.0  # time.monotonic() after which it is given up on
         self._goal_count = 0
         self._plans = RecentPlans(PLAN_CACHE)
         self._requests = RecentPlans(REQUEST_CACHE_SIZE)
-        self._planning = None  # the Planning in the worker, if any
-        self._waiting = deque(maxlen=WAITING)  # (handler, message) taken while it plans
-        self._planned = self.create_guard_condition(self._on_planned)
+        planned = self.create_guard_condition(lambda: self._queue.planned())
+        self._queue = PlanningQueue(planned.trigger)
+        # By the sim's clock, which runs behind the wall clock on a loaded machine.
+        self._chain = CycleChain(self.robot, self._sim_now_ns, time.monotonic)
         # A robot at rest comes back to the same joint positions: their platform position too.
         self._platform_at = functools.lru_cache(maxsize=PLAN_CACHE)(
             lambda alpha: tuple(forward_kinematics(self.robot, np.array(alpha))))
@@ -161,17 +98,14 @@ class PlannerNode(Node):
         self.create_subscription(Float64, protocol.PAYLOAD_MASS, self._on_payload,
                                  support.LATCHED)
         self.create_subscription(PointStamped, protocol.GOAL,
-                                 functools.partial(self._in_turn, self._on_goal),
+                                 functools.partial(self._queue.in_turn, self._on_goal),
                                  support.RELIABLE)
         self.create_subscription(MultiDOFJointState, protocol.CYCLE,
-                                 functools.partial(self._in_turn, self._on_cycle),
+                                 functools.partial(self._queue.in_turn, self._on_cycle),
                                  support.RELIABLE)
         self._object_schedule = self.create_publisher(JointTrajectory, protocol.OBJECT_SCHEDULE,
                                                       support.HISTORY)
         self._cycle_count = 0
-        self._cycle_end = None  # (stamp ns, platform position) where the queued cycles end
-        self._last_cycle_end = None  # platform position where the last cycles ended
-        self._frame_end = None  # (stamp ns, FrameState) of the frame as the last cycle ended
         self._joint_states = self.create_subscription(
             JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST,
             callback_group=support.ReadOnDemand())  # the latest, read when a goal comes
@@ -191,58 +125,11 @@ class PlannerNode(Node):
 
     def destroy_node(self):
         """Answer the request that a stop interrupts as refused, transient, then stop."""
-        planning, self._planning = self._planning, None
+        planning = self._queue.stop()
         if planning is not None and self.context.ok():
             planning.refuse(NotReady('the planner stopped while it planned this'))
             self._status.wait_for_all_acked(Duration(seconds=STOP_ACK_TIMEOUT))
         super().destroy_node()
-
-    def _in_turn(self, handler, message):
-        """Handle a goal or request now, or after the one being planned (in order)."""
-        if self._planning is None:
-            handler(message)
-        else:
-            self._waiting.append((handler, message))
-
-    def _plan_then(self, plans, plan, key, then, refuse):
-        """
-        Call ``then(plan(*key))``, from ``plans`` at once or planned in the worker.
-
-        A daemon thread: a stop does not wait for it, since a thread inside numpy or HiGHS
-        cannot be interrupted; a child process would need the robot and the caches sent over.
-        """
-        kept = plans.get(key)
-        if kept is not None:
-            then(kept)
-            return
-        planning = Planning(plans, key, then, refuse)
-        self._planning = planning
-        threading.Thread(target=self._plan_in_worker, args=(planning, plan), name='planning',
-                         daemon=True).start()
-
-    def _plan_in_worker(self, planning, plan):
-        try:
-            planning.plan = plan(*planning.key)
-        except Exception as error:  # handed to the executor's thread, raised there if a bug
-            planning.error = error
-        if self._planning is planning:  # not stopped meanwhile
-            self._planned.trigger()
-
-    def _on_planned(self):
-        """Publish the plan just made (or refuse it), then take the goals that waited."""
-        planning, self._planning = self._planning, None
-        if planning is None:
-            return
-        if isinstance(planning.error, DeltaBalanceError):
-            planning.refuse(planning.error)
-        elif planning.error is not None:
-            raise planning.error
-        else:
-            planning.plans.put(planning.key, planning.plan)
-            planning.then(planning.plan)
-        while self._planning is None and self._waiting:
-            handler, message = self._waiting.popleft()
-            handler(message)
 
     def _on_payload(self, message):
         try:
@@ -258,15 +145,10 @@ class PlannerNode(Node):
         """Free the next goal when the sim answers the move sent: done, or rejected."""
         for status in message.status:
             values = {pair.key: pair.value for pair in status.values}
-            trajectory_id = values.get(Key.TRAJECTORY_ID)
-            if status.message == Event.ACCEPTED and self._in_flight == '':
-                self._in_flight = trajectory_id
-            elif status.message in (Event.DONE, Event.REJECTED) \
-                    and self._in_flight in ('', trajectory_id):
-                self._in_flight = None
-            if status.message == Event.REJECTED and self._cycle_end is not None:
-                self._abort_cycles(f'the sim rejected trajectory {trajectory_id}: '
-                                   f'{values.get(Key.REASON, "")}')
+            aborted = self._chain.follow_sim(status.message, values.get(Key.TRAJECTORY_ID),
+                                             values.get(Key.REASON, ''))
+            if aborted is not None:
+                self._abort_cycles(aborted)
 
     def _on_goal(self, message):
         self._goal_count += 1
@@ -286,9 +168,9 @@ class PlannerNode(Node):
             return
         key = (values['start'], tuple(goal), duration, budget or None, self._payload, profile,
                self._parameter('baseline_profile'), self._parameter('sample_rate'))
-        self._plan_then(self._plans, self._plan, key,
-                        functools.partial(self._publish_goal, values),
-                        functools.partial(self._refuse_goal, values))
+        self._queue.plan_then(self._plans, self._plan, key,
+                              functools.partial(self._publish_goal, values),
+                              functools.partial(self._refuse_goal, values))
 
     def _refuse_goal(self, values, error):
         values['shortest_duration'] = getattr(error, 'shortest_duration', None)
@@ -300,8 +182,7 @@ class PlannerNode(Node):
         # The status goes first: whoever sees the robot react has already seen the plan.
         self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
         self._trajectories.publish(trajectory)
-        self._in_flight = ''
-        self._in_flight_deadline = time.monotonic() + duration + IN_FLIGHT_GRACE
+        self._chain.goal_sent(duration)
 
     def _refuse(self, what, error, values):
         """Log and publish the refusal of a request; a NotReady one is marked transient."""
@@ -328,27 +209,16 @@ class PlannerNode(Node):
                 raise DeltaBalanceError('cycles are planned to a shaking-force budget: set the '
                                         'parameter max_shaking_force (N) > 0')
             self._follow_cycles()
-            start = self._cycle_start() if self._cycle_end is None else self._cycle_end[1]
+            start = self._chain.request_start(self._ready_start)
         except DeltaBalanceError as error:
             self._refuse_cycle(values, error)
             return
-        # planned on the ringing the frame will have at its start: the chain's end, or a
-        # start far enough ahead for the planning, unless the frame has come to rest
-        earliest = self._sim_now_ns() + round(CYCLE_LEAD * support.NANOSECONDS)
-        end_ns = 0 if self._cycle_end is None else self._cycle_end[0]
-        start_ns = max(end_ns, earliest)
-        ringing = None
-        if profile in FRAME_ROWS:
-            if end_ns < earliest + round(PLANNING_ALLOWANCE * support.NANOSECONDS) \
-                    and self._ringing_at(start_ns, budget) is not None:
-                start_ns = earliest + round(PLANNING_ALLOWANCE * support.NANOSECONDS)
-            ringing = _ringing_key(self._ringing_at(start_ns, budget))
-        key = (tuple(np.round(start, 12)), pick, place, lift, object_mass, budget, profile,
-               self._payload, self._parameter('dwell'), self._parameter('sample_rate'),
-               ringing)
-        self._plan_then(self._requests, self._plan_request, key,
-                        functools.partial(self._queue_cycle, values, start_ns),
-                        functools.partial(self._refuse_cycle, values))
+        start_ns, key = self._chain.request_key(
+            start, pick, place, lift, object_mass, budget, profile, self._payload,
+            self._parameter('dwell'), self._parameter('sample_rate'))
+        self._queue.plan_then(self._requests, functools.partial(plan_request, self.robot), key,
+                              functools.partial(self._queue_cycle, values, start_ns),
+                              functools.partial(self._refuse_cycle, values))
 
     def _refuse_cycle(self, values, error):
         self._refuse(f'cycle request {values[Key.CYCLE_ID]}', error, values)
@@ -359,24 +229,9 @@ class PlannerNode(Node):
 
         At ``planned_ns``, the start it was planned for, unless the planning did not keep up.
         """
-        # Without a gap if the planning kept up; the moves queued before run on regardless.
-        # By the sim's clock, which runs behind the wall clock on a loaded machine.
         self._follow_cycles()  # planning may have taken a while
-        end_ns = self._cycle_end[0] if self._cycle_end is not None else 0
-        start_ns = max(end_ns, planned_ns,
-                       self._sim_now_ns() + round(CYCLE_LEAD * support.NANOSECONDS))
-        self._cycle_end = (start_ns + round(request.duration * support.NANOSECONDS),
-                           request.to_place.plan.platform_positions[-1])
-        self._last_cycle_end = self._cycle_end[1]
-        frame_force_now = request.frame_force
-        if self.robot.frame is not None:
-            # what the frame rings with at the actual start (the plan's, when chained)
-            ringing = self._ringing_at(start_ns, values['max_shaking_force'])
-            if request.ringing is not None and start_ns != planned_ns:
-                frame_force_now = frame_force(self.robot.frame,
-                                              *pick_place_timeline(request, 1), ringing)
-            self._frame_end = (self._cycle_end[0], replace(request, ringing=ringing)
-                               .ringing_at_end(self.robot.frame))
+        start_ns, frame_force_now = self._chain.queue(request, planned_ns,
+                                                      values['max_shaking_force'], self._payload)
         values.update(**{Key.START_TIME: start_ns / support.NANOSECONDS,
                          Key.DURATION: request.duration, Key.MOVES: len(request.moves),
                          Key.ATTACH_TIME: start_ns / support.NANOSECONDS + request.attach_time,
@@ -391,42 +246,10 @@ class PlannerNode(Node):
         self._publish_status(DiagnosticStatus.OK, Event.QUEUED, values)
         self._publish_moves(request, start_ns, values)
 
-    def _plan_request(self, start, *request):
-        """Plan a pick and place; a cell repeats its requests, so the same one is reused."""
-        *request, ringing = request
-        ringing = None if ringing is None else FrameState(
-            np.array(ringing[0]), np.array(ringing[1]) * RINGING_RATE)
-        return plan_pick_place(self.robot, start, *request, ringing=ringing)
-
-    def _ringing_at(self, stamp_ns, budget):
-        """
-        Return the frame's ringing at ``stamp_ns``, free since the last cycle ended.
-
-        None when the frame is at rest: its push below RINGING_FLOOR of ``budget`` (N).
-        """
-        if self._frame_end is None or self.robot.frame is None:
-            return None
-        end_ns, state = self._frame_end
-        since = max(0, stamp_ns - end_ns) / support.NANOSECONDS
-        if since:
-            state = free_response(self.robot.frame, [0.0, since], state).end_state
-        mass = PointMasses.of(self.robot, self._payload).total
-        if free_force_bound(self.robot.frame, state, mass) <= RINGING_FLOOR * budget:
-            return None
-        return state
-
-    def _cycle_start(self):
-        """
-        Where an idle robot starts a cycle: its current state, when no goal's move runs.
-
-        Within SAME_POINT of where the last cycle ended, that point: a repeated request is
-        then the same request, and its plan is reused.
-        """
+    def _ready_start(self):
+        """Where an idle robot starts a cycle: its current state, when no goal's move runs."""
         start = self._start()
         self._check_ready()
-        if self._last_cycle_end is not None \
-                and np.allclose(start, self._last_cycle_end, rtol=0.0, atol=SAME_POINT):
-            return self._last_cycle_end
         return start
 
     def _publish_moves(self, request, start_ns, request_values):
@@ -452,8 +275,7 @@ class PlannerNode(Node):
         """Forget cycles that have ended, or whose chain broke (the sim rejected a move)."""
         for message, _ in support.take_all(self._sim_statuses):
             self._follow_sim(message)
-        if self._cycle_end is not None and self._sim_now_ns() >= self._cycle_end[0]:
-            self._cycle_end = None
+        self._chain.forget_ended()
 
     def _sim_now_ns(self):
         """
@@ -469,7 +291,6 @@ class PlannerNode(Node):
 
     def _abort_cycles(self, reason):
         """Plan the next cycle request from the current state: the planned one is not reached."""
-        self._cycle_end = None
         self.get_logger().error(f'cycles aborted: {reason}')
         self._publish_status(DiagnosticStatus.ERROR, Event.ABORTED, {Key.REASON: reason})
 
@@ -501,12 +322,7 @@ class PlannerNode(Node):
         if self._trajectories.get_subscription_count() == 0:
             raise NotReady(f'no subscriber of {self._trajectories.topic_name} (is the sim '
                            f'running?): the trajectory would be lost')
-        if self._in_flight is not None and time.monotonic() < self._in_flight_deadline:
-            raise NotReady('busy: the move sent before is not done (one move at a time)')
-        if self._cycle_end is not None:
-            raise NotReady('busy: cycles are queued until '
-                           f'{self._cycle_end[0] / support.NANOSECONDS:.3f} s')
-        self._in_flight = None
+        self._chain.check_idle()
 
     def _plan(self, start, goal, duration, budget, payload, profile, baseline_profile, rate):
         """
@@ -546,14 +362,6 @@ def predictions(robot, plan):
         values.update({Key.PREDICTED + key: value for key, value in
                        frame_keys(robot.frame, plan.t, plan.shaking_force).items()})
     return values
-
-
-def _ringing_key(state):
-    """Return a FrameState as a cache key: displacements, and velocities / RINGING_RATE."""
-    if state is None:
-        return None
-    return tuple(tuple(np.round(values, RINGING_DECIMALS).tolist())
-                 for values in (state.displacements, state.velocities / RINGING_RATE))
 
 
 def trajectory_message(plan):

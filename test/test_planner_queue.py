@@ -1,0 +1,278 @@
+"""The planner's queue and chain without ROS: a fake clock, a worker run by the test."""
+
+from types import SimpleNamespace
+
+from delta_balance.errors import DeltaBalanceError
+from delta_balance.planning.pick_place import plan_pick_place
+from delta_balance.planning.planner_queue import (CYCLE_LEAD, CycleChain, IN_FLIGHT_GRACE,
+                                                  NotReady, PLANNING_ALLOWANCE, PlanningQueue,
+                                                  RecentPlans, ringing_key, SAME_POINT)
+import numpy as np
+import pytest
+
+NS = 1_000_000_000
+LEAD_NS = round(CYCLE_LEAD * NS)
+
+
+class FakeClock:
+    """The sim's time and the monotonic clock, advanced by the test."""
+
+    def __init__(self, now_ns=100 * NS):
+        self.ns = now_ns
+        self.seconds = 50.0
+
+    def now_ns(self):
+        return self.ns
+
+    def monotonic(self):
+        return self.seconds
+
+    def advance(self, seconds):
+        self.ns += round(seconds * NS)
+        self.seconds += seconds
+
+
+class Worker:
+    """Runs the planning queue's worker when the test says."""
+
+    def __init__(self):
+        self.works = []
+        self.notified = 0
+
+    def run(self, work):
+        self.works.append(work)
+
+    def notify(self):
+        self.notified += 1
+
+    def finish(self):
+        self.works.pop(0)()
+
+
+def fake_request(duration, end, frame_force=1.0):
+    """Make a planned pick and place as the chain reads it: its duration and where it ends."""
+    plan = SimpleNamespace(platform_positions=[np.zeros(3), np.array(end, dtype=float)])
+    return SimpleNamespace(duration=duration, to_place=SimpleNamespace(plan=plan),
+                           frame_force=frame_force, ringing=None)
+
+
+@pytest.fixture
+def clock():
+    return FakeClock()
+
+
+@pytest.fixture
+def chain(clock):
+    """Make a chain for a robot without a frame: no ringing."""
+    return CycleChain(SimpleNamespace(frame=None), clock.now_ns, clock.monotonic)
+
+
+@pytest.fixture
+def worker():
+    return Worker()
+
+
+@pytest.fixture
+def queue(worker):
+    return PlanningQueue(worker.notify, worker.run)
+
+
+def test_goals_wait_their_turn_while_one_is_planned(queue, worker):
+    handled, plans = [], RecentPlans(4)
+
+    def on_goal(name):
+        handled.append(name)
+        queue.plan_then(plans, lambda x: x * 2, (len(name),), handled.append, None)
+
+    queue.in_turn(on_goal, 'a')  # idle: handled at once, planned in the worker
+    queue.in_turn(on_goal, 'bb')
+    queue.in_turn(on_goal, 'ccc')
+    assert handled == ['a'] and len(worker.works) == 1
+    worker.finish()
+    assert worker.notified == 1 and handled == ['a']  # answered in the caller's thread only
+    queue.planned()
+    # a's plan, then bb is taken and planned; ccc waits for it
+    assert handled == ['a', 2, 'bb'] and len(worker.works) == 1
+    worker.finish()
+    queue.planned()
+    assert handled == ['a', 2, 'bb', 4, 'ccc']
+    worker.finish()
+    queue.planned()
+    assert handled == ['a', 2, 'bb', 4, 'ccc', 6]
+    assert plans.get((2,)) == 4
+
+
+def test_a_kept_plan_is_answered_at_once(queue, worker):
+    plans, answers = RecentPlans(4), []
+    plans.put(('key',), 'kept')
+    queue.plan_then(plans, None, ('key',), answers.append, None)
+    queue.in_turn(answers.append, 'next')
+    assert answers == ['kept', 'next'] and worker.works == []
+
+
+def test_recent_plans_forget_the_least_recently_used():
+    plans = RecentPlans(2)
+    plans.put('a', 1)
+    plans.put('b', 2)
+    assert plans.get('a') == 1  # now the most recent
+    plans.put('c', 3)
+    assert (plans.get('a'), plans.get('b'), plans.get('c')) == (1, None, 3)
+
+
+def test_a_refused_plan_is_refused_and_not_kept(queue, worker):
+    plans, answers, refusals = RecentPlans(4), [], []
+
+    def refuse(_):
+        raise DeltaBalanceError('too fast')
+
+    queue.plan_then(plans, refuse, (1,), answers.append, refusals.append)
+    worker.finish()
+    queue.planned()
+    assert answers == [] and [str(error) for error in refusals] == ['too fast']
+    assert plans.get((1,)) is None
+
+
+def test_a_bug_in_the_planning_is_raised_in_the_callers_thread(queue, worker):
+    queue.plan_then(RecentPlans(4), lambda: 1 / 0, (), None, None)
+    worker.finish()
+    with pytest.raises(ZeroDivisionError):
+        queue.planned()
+
+
+def test_a_stop_hands_over_the_planning_and_drops_its_result(queue, worker):
+    answers = []
+    queue.plan_then(RecentPlans(4), lambda: 'plan', (), answers.append, None)
+    queue.in_turn(answers.append, 'waiting')
+    planning = queue.stop()
+    assert planning.key == () and planning.then == answers.append
+    worker.finish()  # the worker ends after the stop: nobody is told
+    assert worker.notified == 0 and queue.stop() is None
+    queue.planned()
+    assert answers == []
+
+
+def test_of_a_burst_the_oldest_waiting_are_dropped(worker):
+    queue = PlanningQueue(worker.notify, worker.run, waiting=3)
+    handled = []
+    queue.plan_then(RecentPlans(4), lambda: 'plan', (), handled.append, None)
+    for number in range(5):
+        queue.in_turn(handled.append, number)
+    worker.finish()
+    queue.planned()
+    assert handled == ['plan', 2, 3, 4]
+
+
+def test_cycles_chain_from_where_the_queued_ones_end(chain, clock):
+    now = clock.ns
+    start_ns, key = chain.request_key((0.0, 0.0, -0.9), 'pick', 'place', 0.02, 0.1, 40.0,
+                                      'com_bangbang', 0.5, 0.1, 1000.0)
+    assert start_ns == now + LEAD_NS and key[0] == (0.0, 0.0, -0.9) and key[-1] is None
+    assert key[1:-1] == ('pick', 'place', 0.02, 0.1, 40.0, 'com_bangbang', 0.5, 0.1, 1000.0)
+    assert chain.queue(fake_request(2.0, (0.1, 0.0, -0.9)), start_ns, 40.0, 0.5) \
+        == (start_ns, 1.0)
+    first_end = start_ns + 2 * NS
+    assert chain.cycle_end[0] == first_end
+    # the next is planned from the first's end, to start when it ends
+    clock.advance(0.5)
+    assert list(chain.request_start(lambda: pytest.fail('not idle'))) == [0.1, 0.0, -0.9]
+    second_ns, _ = chain.request_key((0.1, 0.0, -0.9), 'place', 'pick', 0.02, 0.1, 40.0,
+                                     'com_bangbang', 0.5, 0.1, 1000.0)
+    assert second_ns == first_end
+    assert chain.queue(fake_request(3.0, (0.0, 0.0, -0.9)), second_ns, 40.0, 0.5)[0] \
+        == first_end
+    assert chain.cycle_end[0] == first_end + 3 * NS
+    # one planned for an earlier start still goes after the queued ones
+    assert chain.queue(fake_request(1.0, (0.0, 0.0, -0.9)), first_end, 40.0, 0.5)[0] \
+        == first_end + 3 * NS
+    with pytest.raises(NotReady, match='cycles are queued until'):
+        chain.check_idle()
+
+
+def test_a_request_whose_planning_did_not_keep_up_starts_late(chain, clock):
+    planned_ns, _ = chain.request_key((0.0, 0.0, -0.9), 'pick', 'place', 0.02, 0.1, 40.0,
+                                      'com_bangbang', 0.0, 0.1, 1000.0)
+    clock.advance(1.0)  # the planning took a second
+    start_ns, _ = chain.queue(fake_request(2.0, (0.1, 0.0, -0.9)), planned_ns, 40.0, 0.0)
+    assert start_ns == clock.ns + LEAD_NS > planned_ns
+
+
+def test_cycles_that_ended_are_forgotten(chain, clock):
+    start_ns = clock.ns + LEAD_NS
+    chain.queue(fake_request(2.0, (0.1, 0.0, -0.9)), start_ns, 40.0, 0.0)
+    clock.ns = start_ns + 2 * NS - 1
+    chain.forget_ended()
+    assert chain.cycle_end is not None
+    clock.ns += 1
+    chain.forget_ended()
+    assert chain.cycle_end is None
+    chain.check_idle()
+    # an idle robot within SAME_POINT of the last end starts there; farther, where it is
+    near = (0.1 + SAME_POINT / 2, 0.0, -0.9)
+    assert list(chain.request_start(lambda: np.array(near))) == [0.1, 0.0, -0.9]
+    far = (0.1 + 2 * SAME_POINT, 0.0, -0.9)
+    assert list(chain.request_start(lambda: np.array(far))) == list(far)
+    assert chain.request_key(far, 'pick', 'place', 0.02, 0.1, 40.0, 'com_bangbang', 0.0, 0.1,
+                             1000.0)[0] == clock.ns + LEAD_NS
+
+
+def test_a_rejected_move_aborts_the_queued_cycles(chain, clock):
+    assert chain.follow_sim('rejected', '4', 'jump') is None  # nothing queued
+    chain.queue(fake_request(2.0, (0.1, 0.0, -0.9)), clock.ns + LEAD_NS, 40.0, 0.0)
+    assert chain.follow_sim('done', '5', '') is None and chain.cycle_end is not None
+    assert chain.follow_sim('rejected', '6', 'jump') == 'the sim rejected trajectory 6: jump'
+    assert chain.cycle_end is None
+    assert chain.request_start(lambda: (0.2, 0.0, -0.9)) == (0.2, 0.0, -0.9)
+
+
+def test_one_goal_in_flight_at_a_time(chain, clock):
+    chain.check_idle()
+    chain.goal_sent(0.3)
+    with pytest.raises(NotReady, match='one move at a time'):
+        chain.check_idle()
+    chain.follow_sim('accepted', '7', '')
+    chain.follow_sim('done', '6', '')  # not the move sent
+    with pytest.raises(NotReady):
+        chain.check_idle()
+    chain.follow_sim('done', '7', '')
+    chain.check_idle()
+    # a move rejected before it was accepted frees the next too
+    chain.goal_sent(0.3)
+    chain.follow_sim('rejected', '8', 'jump')
+    chain.check_idle()
+
+
+def test_a_sim_that_never_answers_is_given_up_on(chain, clock):
+    chain.goal_sent(0.3)
+    clock.advance(0.3 + IN_FLIGHT_GRACE - 0.01)
+    with pytest.raises(NotReady):
+        chain.check_idle()
+    clock.advance(0.02)
+    chain.check_idle()
+    chain.follow_sim('accepted', '9', '')  # late: the move given up on is not followed
+    chain.check_idle()
+
+
+def test_a_request_is_planned_on_the_ringing_at_its_start(robot, clock):
+    chain = CycleChain(robot, clock.now_ns, clock.monotonic)
+    start, pick, place = robot.home, (0.05, 0.0, -1.05), (-0.05, 0.0, -1.05)
+    request = plan_pick_place(robot, start, pick, place, 0.02, 0.1, 40.0)
+    planned_ns = clock.ns + LEAD_NS
+    chain.queue(request, planned_ns, 40.0, 0.0)
+    end_ns = planned_ns + round(request.duration * NS)
+    assert chain.ringing_at(end_ns, 40.0, 0.0) is not None
+    clock.ns = end_ns
+    chain.forget_ended()
+    # the frame rings: a frame-aware request starts after the planning allowance, on the
+    # ringing then; the others start at once and are planned as from rest
+    shaped_ns, shaped = chain.request_key(place, pick, place, 0.02, 0.1, 40.0, 'com_shaped',
+                                          0.0, 0.1, 1000.0)
+    assert shaped_ns == end_ns + LEAD_NS + round(PLANNING_ALLOWANCE * NS)
+    assert shaped[-1] == ringing_key(chain.ringing_at(shaped_ns, 40.0, 0.0)) is not None
+    rigid_ns, rigid = chain.request_key(place, pick, place, 0.02, 0.1, 40.0, 'com_bangbang',
+                                        0.0, 0.1, 1000.0)
+    assert rigid_ns == end_ns + LEAD_NS and rigid[-1] is None
+    # long after, the frame is at rest: no allowance, no ringing
+    clock.advance(600.0)
+    rest_ns, rest = chain.request_key(place, pick, place, 0.02, 0.1, 40.0, 'com_shaped',
+                                      0.0, 0.1, 1000.0)
+    assert rest_ns == clock.ns + LEAD_NS and rest[-1] is None
