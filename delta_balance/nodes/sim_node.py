@@ -4,12 +4,12 @@ sim_node: the simulated Delta robot, stepped at ``rate`` Hz in its own physics t
 Publishes joint_states and base_wrench every step (reliable, KEEP_LAST), the URDF it builds
 on robot_description (latched), and executes each trajectory on joint_trajectory that it
 accepts, with statuses on sim/status; a trajectory stamped at or after the end of the one
-running is queued.  It carries the latched payload plus the object of the object schedule.
-Trajectory semantics, timing and refusals are in the README.
+running is queued (:mod:`delta_balance.sim.trajectory_queue`).  It carries the latched
+payload plus the object of the object schedule.  Trajectory semantics, timing and refusals are
+in the README.
 """
 
 import bisect
-from dataclasses import dataclass
 import threading
 import time
 
@@ -21,10 +21,11 @@ from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import parameters, support
 from delta_balance.nodes.markers import marker_array
-from delta_balance.planning.trajectory import make_trajectory, SampledTrajectory, TrajectoryError
+from delta_balance.planning.trajectory import make_trajectory, TrajectoryError
 from delta_balance.protocol import Event, Key, Source, stamp_seconds
 from delta_balance.sim import DeltaSim
 from delta_balance.sim.scene import planned_com_path, robot_scene
+from delta_balance.sim.trajectory_queue import TrajectoryQueue, TrajectoryRejected
 from delta_balance.sim.urdf import robot_urdf
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
@@ -45,34 +46,6 @@ MARKER_PERIOD = 1.0 / 30.0  # s: a viewer's frame rate, not the physics rate
 
 class PhysicsError(RuntimeError):
     """The physics thread stopped on an error: the node cannot go on."""
-
-
-@dataclass
-class Execution:
-    """A trajectory accepted by the sim, and what was measured while it ran."""
-
-    trajectory_id: int
-    trajectory: SampledTrajectory
-    start_ns: int  # simulated time, ns; None until the first step that sees it
-    payload: float  # kg carried when it was accepted, then when it started
-    stamp_ns: int = None  # its header stamp, ns (None: start now)
-    started: bool = False
-    max_tracking_error: float = 0.0
-    saturated: bool = False
-    late_steps: int = 0
-
-    @property
-    def chain_end_ns(self):
-        """
-        Return when it ends by its stamp (by its start if it has none), simulated ns.
-
-        A trajectory stamped at or after it is the next of the same chain, queued behind it
-        even if it runs late.  None while an unstamped one has not started.
-        """
-        origin = self.start_ns if self.stamp_ns is None else self.stamp_ns
-        if origin is None:
-            return None
-        return origin + round(self.trajectory.duration * support.NANOSECONDS)
 
 
 PARAMETERS = (
@@ -131,9 +104,7 @@ class SimNode(Node):
                                  self._on_object_schedule, support.RELIABLE)
 
         self._lock = threading.Lock()
-        self._execution = None
-        self._queue = []  # accepted Executions that start when the one before has ended
-        self._trajectory_count = 0
+        self._queue = TrajectoryQueue(round(support.NANOSECONDS / self.rate))
         self._payload = 0.0  # kg, latched on payload_mass
         self._object_mass = 0.0  # kg, from the object schedule
         self._object_changes = []  # (simulated ns, kg) of the schedule, in time order
@@ -200,44 +171,22 @@ class SimNode(Node):
                 bisect.insort(self._object_changes, change)
 
     def _on_trajectory(self, message):
-        with self._lock:
-            self._trajectory_count += 1
-            trajectory_id = self._trajectory_count
-            last = self._queue[-1] if self._queue else self._execution
-            positions = self._positions if last is None else last.trajectory.final_positions
-            last_end_ns = None if last is None else last.chain_end_ns
-            payload = self._payload + self._object_mass
         start_ns = support.stamp_nanoseconds(message.header.stamp)
-        # A step of slack: a trajectory starts at the first step at or after its stamp.
-        step_ns = round(support.NANOSECONDS / self.rate)
-        if last is not None and (last_end_ns is None or start_ns + step_ns <= last_end_ns):
-            reason = 'busy: the trajectory before has not started yet' if last_end_ns is None \
-                else (f'busy: the trajectory before ends at '
-                      f'{last_end_ns / support.NANOSECONDS:.4f} s; this one is stamped '
-                      f'{start_ns / support.NANOSECONDS:.4f} s')
-            self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
-                                 trajectory_id=trajectory_id, reason=reason)
-            return
-        try:
-            trajectory = make_trajectory(
-                self.robot, message.joint_names, *trajectory_arrays(message),
-                current_positions=positions,
-                start_tolerance=self.get_parameter('start_tolerance').value)
-        except TrajectoryError as error:
-            self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
-                                 trajectory_id=trajectory_id, reason=str(error))
-            return
-        execution = Execution(trajectory_id, trajectory,
-                              start_ns if start_ns > self.now_ns() else None, payload,
-                              start_ns or None)
         with self._lock:
-            if self._execution is None:
-                self._execution = execution
-            else:
-                self._queue.append(execution)
+            payload = self._payload + self._object_mass
+        try:
+            execution, queued = self._queue.accept(
+                start_ns, self.now_ns(), self._positions, payload,
+                lambda positions: make_trajectory(
+                    self.robot, message.joint_names, *trajectory_arrays(message),
+                    current_positions=positions,
+                    start_tolerance=self.get_parameter('start_tolerance').value))
+        except TrajectoryRejected as error:
+            self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
+                                 trajectory_id=error.trajectory_id, reason=str(error))
+            return
         self._publish_status(DiagnosticStatus.OK, Event.ACCEPTED, **self._move_values(execution),
-                             queued=last is not None,
-                             **{Key.START_TIME: start_ns / support.NANOSECONDS})
+                             queued=queued, **{Key.START_TIME: start_ns / support.NANOSECONDS})
 
     def _run(self):
         """
@@ -271,7 +220,6 @@ class SimNode(Node):
         """One physics step: payload, command, state topics, and the move's bookkeeping."""
         step_start_ns = self.now_ns()
         with self._lock:
-            execution = self._execution
             while self._object_changes and self._object_changes[0][0] <= step_start_ns:
                 _, self._object_mass = self._object_changes.pop(0)
                 self._payload_changed = True
@@ -282,29 +230,26 @@ class SimNode(Node):
             self._publish_status(DiagnosticStatus.OK, Event.CARRYING, payload=payload,
                                  object_mass=self._object_mass)
         command = (self._hold, np.zeros(3))
-        if execution is not None and not execution.started and (
-                execution.start_ns is None or step_start_ns >= execution.start_ns):
-            execution.start_ns = step_start_ns  # the first step at or after the stamp: t = 0
-        if execution is not None and step_start_ns >= execution.start_ns:
-            elapsed = (step_start_ns - execution.start_ns) / support.NANOSECONDS
-            (desired, following), _ = execution.trajectory.sample(
-                [elapsed, elapsed + 1.0 / self.rate])
+        step = self._queue.step(step_start_ns)
+        if step is not None:
+            (desired, following), _ = step.execution.trajectory.sample(
+                [step.elapsed, step.elapsed + 1.0 / self.rate])
             command = (desired, (following - desired) * self.rate)
-            self._track(execution, desired, elapsed, late)
+            self._track(step, desired, late)
         state = self._sim.step(*command)
         self._steps += 1
         self._positions = state.joint_positions
         with self._lock:
             self._latest = (state, self.now_ns())
-        if execution is not None and execution.started:
-            execution.saturated |= bool(state.saturated.any())
+        if step is not None:
+            step.execution.saturated |= bool(state.saturated.any())
         self._publish_state(state, step_start_ns)
 
-    def _track(self, execution, desired, elapsed, late):
+    def _track(self, step, desired, late):
         """Tracking error of the state just measured; executing and done statuses."""
+        execution = step.execution
         execution.late_steps += late
-        if not execution.started:
-            execution.started = True
+        if step.first:
             execution.payload = self._sim.payload
             com_path = planned_com_path(self.robot, execution.trajectory,
                                         PointMasses.of(self.robot, execution.payload))
@@ -314,10 +259,8 @@ class SimNode(Node):
                                  **self._move_values(execution))
         error = float(np.abs(desired - self._positions).max())
         execution.max_tracking_error = max(execution.max_tracking_error, error)
-        if elapsed >= execution.trajectory.duration:
+        if step.last:
             self._hold = execution.trajectory.final_positions
-            with self._lock:
-                self._execution = self._queue.pop(0) if self._queue else None
             self._publish_status(
                 DiagnosticStatus.OK, Event.DONE, **self._move_values(execution),
                 max_tracking_error=execution.max_tracking_error,
