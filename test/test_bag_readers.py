@@ -34,6 +34,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
 from trajectory_msgs.msg import JointTrajectory
 
+pytestmark = pytest.mark.integration
+
 # Runs of the start-up race: DELTA_BALANCE_BAG_RUNS=20 for the 20 (about 10 s each);
 # one in make test.
 STARTUP_RUNS = int(os.environ.get('DELTA_BALANCE_BAG_RUNS', '1'))

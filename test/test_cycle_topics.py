@@ -21,6 +21,8 @@ import pytest
 import rclpy
 from ros_helpers import bad_cycle_requests
 
+pytestmark = pytest.mark.integration
+
 CYCLES = 100
 RANDOM_PICKS = 30
 PROFILE = 'com_shaped'

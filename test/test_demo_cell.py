@@ -24,6 +24,8 @@ from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 
+pytestmark = pytest.mark.integration
+
 NANOSECONDS = 1_000_000_000
 RATE = 1000  # Hz, sim_node's rate in config/sim_node.yaml
 TOPICS = {f'/delta/{name}' for name in (

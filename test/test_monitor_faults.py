@@ -31,6 +31,8 @@ import rosbags.rosbag2
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+pytestmark = pytest.mark.integration
+
 RESEND = 3.0  # s between two sends of what a new sim may have missed
 HOLD = 0.5  # s, the moves measured before and after the sim is killed
 SAMPLED_BEFORE_KILL = 0.2  # s of the long hold's wrench heard before the sim is killed

@@ -32,6 +32,8 @@ from ros_helpers import metrics_of, PREDICTED, TIMEOUT
 from rosbags.rosbag2 import Reader
 from std_msgs.msg import Float64
 
+pytestmark = pytest.mark.integration
+
 
 def shifted(wrench, seconds):
     """Stamp the same wrench samples ``seconds`` later."""

@@ -32,6 +32,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
+pytestmark = pytest.mark.integration
+
 TIMEOUT = 60.0  # s for any one condition on a loaded 2-core machine
 RESTARTS = 4  # planner restarts, each after a move
 STATE_TIMEOUT = 1.0  # s, the planner's state_timeout in config/planner_node.yaml

@@ -33,6 +33,8 @@ from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
+pytestmark = pytest.mark.integration
+
 TIMEOUT = 60.0  # s for any one answer, on a loaded machine
 OK_KEYS = {'goal_id', 'profile', 'duration', 'payload', 'start', 'goal', 'points',
            'predicted_peak_force', 'predicted_peak_moment', 'baseline_profile',

@@ -25,12 +25,15 @@ from delta_balance.planning.pick_place import BUDGET, LIFT, OBJECT_MASS, standar
 from delta_balance.protocol import Event, Key, TRUE
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
+import pytest
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from ros_helpers import TIMEOUT
 from sensor_msgs.msg import JointState, MultiDOFJointState
 from trajectory_msgs.msg import JointTrajectory
+
+pytestmark = pytest.mark.integration
 
 STOP_BOUND = 2.0  # s from the signal to the exit
 STOP_SIGNALS_VARIABLE = 'DELTA_BALANCE_STOP_SIGNALS'

@@ -14,6 +14,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.integration
+
 REPO = Path(__file__).resolve().parent.parent
 PACKAGE = 'delta_balance'
 EXECUTABLES = ['planner_node', 'sim_node', 'monitor_node', 'cell_controller', 'delta-balance']

@@ -31,6 +31,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectory
 
+pytestmark = pytest.mark.integration
+
 TIMEOUT = 60.0  # s of wall time for any one condition, generous for a loaded 2-core CI
 NANOSECONDS = 1_000_000_000
 FLOOD = 500  # trajectories in the burst of the flood test

@@ -22,6 +22,8 @@ import rclpy
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 
+pytestmark = pytest.mark.integration
+
 REPO = Path(__file__).resolve().parent.parent
 CELLS = ('cell_a', 'cell_b')
 STARTUP_RUNS = 20

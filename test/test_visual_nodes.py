@@ -36,6 +36,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
+pytestmark = pytest.mark.integration
+
 NANOSECONDS = 1_000_000_000
 SLOW_MOVE = 0.5  # s
 PARTS = {'base', 'upper_arms', 'rods', 'platform', 'com', 'com_path', 'shaking_force',
