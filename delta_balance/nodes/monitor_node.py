@@ -13,7 +13,7 @@ SIGTERM included), with every message DDS had delivered by then.
 As the samples come, the tared shaking wrench itself goes to monitor/shaking_wrench
 (:mod:`delta_balance.analysis.shaking_stream`), recorded too, as are the sim's markers.
 An existing bag path is never overwritten; a bag that cannot be written is reported on
-monitor/status and retried (README, "What the monitor refuses").  The 1 kHz streams are
+monitor/status and retried (doc/interfaces.md, "What the monitor refuses").  The 1 kHz streams are
 taken in batches by a timer, not one executor wake-up per message.
 """
 

@@ -6,7 +6,7 @@ status per goal on planner/status (``planned`` with the predictions, or ``refuse
 <reason>``).  Each cycle request on /delta/cycle is planned when it comes, from where the
 cycles queued before it end, and gets a ``queued`` status; its moves go out at once,
 stamped to start when the moves before them end, each after its ``planned`` status.  The
-topic contract, the refusals and the one-move-at-a-time policy of goals are in the README.
+topic contract, the refusals and the one-move-at-a-time policy of goals are in doc/interfaces.md.
 
 A plan not in the caches is made in a worker thread, so that the executor stays free and a
 stop ends the node mid-plan; the goals and requests that come meanwhile wait their turn.

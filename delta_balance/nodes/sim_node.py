@@ -6,7 +6,7 @@ on robot_description (latched), and executes each trajectory on joint_trajectory
 accepts, with statuses on sim/status; a trajectory stamped at or after the end of the one
 running is queued (:mod:`delta_balance.sim.trajectory_queue`).  It carries the latched
 payload plus the object of the object schedule.  Trajectory semantics, timing and refusals are
-in the README.
+in doc/interfaces.md.
 """
 
 import bisect

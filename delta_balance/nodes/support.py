@@ -46,7 +46,7 @@ class ReadOnDemand(CallbackGroup):
     Keep subscriptions out of every executor: :func:`take_all` reads them when needed.
 
     A node that needs only the latest joint state, or that can take a 1 kHz stream in
-    batches, saves the executor's wake-up per message (see the README's node notes).
+    batches, saves the executor's wake-up per message (see doc/interfaces.md, "The node suite").
     """
 
     def can_execute(self, entity):
