@@ -7,7 +7,8 @@ from delta_balance.model.frame import FrameMode
 from delta_balance.model.frame_response import (frame_figures, frame_reaction,
                                                 frame_reaction_basis, FrameState,
                                                 free_force_bound, free_response,
-                                                modal_response)
+                                                modal_response, peak_frame_reaction,
+                                                with_midpoints)
 from delta_balance.planning.arch import make_arch
 from delta_balance.planning.pick_place import (frame_force, FRAME_MARGIN, pick_place_timeline,
                                                plan_cycle, plan_pick_place, ringing_after,
@@ -34,8 +35,8 @@ def carry(robot, arch):
 
 def frame_peak(robot, plans, ringing=None):
     joined = join_plans(plans)
-    return np.linalg.norm(frame_reaction(robot.frame, joined.t, joined.shaking_force,
-                                         joined.moving_mass, ringing), axis=1).max()
+    return peak_frame_reaction(robot.frame, joined.t, joined.shaking_force, joined.moving_mass,
+                               ringing)
 
 
 def test_the_basis_reaction_is_frame_reaction_column_by_column(robot):
@@ -47,6 +48,38 @@ def test_the_basis_reaction_is_frame_reaction_column_by_column(robot):
         np.testing.assert_allclose(basis[:, :, column],
                                    frame_reaction(robot.frame, t, forces[:, :, column], 27.5),
                                    rtol=0.0, atol=1e-9)
+
+
+def test_the_basis_at_the_midpoints_is_frame_reaction_on_the_refined_grid(robot):
+    # two routes to the same response: half a hold step from each sample, and the whole
+    # propagation over the samples and midpoints together
+    rng = np.random.default_rng(4)
+    t = np.sort(rng.uniform(0.0, 0.3, 60))
+    forces = rng.normal(size=(60, 3, 3)) * 300.0
+    basis = frame_reaction_basis(robot.frame, t, forces, 27.5, midpoints=True)
+    fine_t, fine_forces = with_midpoints(t, forces)
+    for column in range(3):
+        np.testing.assert_allclose(basis[:, :, column], frame_reaction(
+            robot.frame, fine_t, fine_forces[:, :, column], 27.5), rtol=0.0, atol=1e-9)
+
+
+def test_the_peak_between_samples_is_seen(robot):
+    # a 100 Hz mode rung by a force step at 1 kHz: its swing peaks between samples; the
+    # midpoints come nearer to the peak of a 16 times finer grid than the samples do, and
+    # no grid sees more than the finest
+    frame = replace(robot.frame, modes=(FrameMode(np.array([1.0, 0.0, 0.0]), 100.0, 0.01,
+                                                  300.0),))
+    t = np.arange(0.0, 0.1, 1e-3)
+    force = np.zeros((len(t), 3))
+    force[3:, 0] = 800.0
+    samples = np.linalg.norm(frame_reaction(frame, t, force, 30.0), axis=1).max()
+    fine = (t, force, np.full(len(t), 30.0))
+    for _ in range(4):
+        fine = with_midpoints(*fine)
+    finest = np.linalg.norm(frame_reaction(frame, *fine), axis=1).max()
+    between = peak_frame_reaction(frame, t, force, 30.0)
+    assert samples < between <= finest * (1.0 + 1e-12)
+    assert finest - between < 0.5 * (finest - samples)
 
 
 def test_the_free_response_is_the_damped_sine_of_each_mode(robot):
@@ -173,9 +206,8 @@ def test_the_compliant_simulator_keeps_the_budget_and_the_frame_still(robot):
     Newton's law on the simulator: the steady com_shaped cycle on PyBullet's frame.
 
     The last of SIM_PERIODS from rest, as `cycle --sim` measures it (the start from rest has
-    died out), against the model's force on the frame over the same periods.  The model is
-    an upper bound where a segment meets the next: there the plan's force steps within a
-    sample, which the base's acceleration follows at once and the servo does not.
+    died out), against the model's force on the frame over the same periods, at the samples
+    and halfway between them, where a simulator's step reports its constraint force.
     """
     from delta_balance.commands.cycle import SIM_PERIODS
     from delta_balance.planning.pick_place import shaking_timeline
@@ -183,17 +215,14 @@ def test_the_compliant_simulator_keeps_the_budget_and_the_frame_still(robot):
 
     cycle = plan_cycle(robot, *standard_cycle(robot), LIFT, OBJECT, FORCE, 'com_shaped')
     run = simulate_cycle(robot, cycle, frame=robot.frame, periods=SIM_PERIODS)
-    t, force, mass = shaking_timeline(cycle.timed_plans(SIM_PERIODS),
-                                      SIM_PERIODS * cycle.cycle_time)
+    t, force, mass = with_midpoints(*shaking_timeline(cycle.timed_plans(SIM_PERIODS),
+                                                      SIM_PERIODS * cycle.cycle_time))
     model = np.linalg.norm(frame_reaction(robot.frame, t, force, mass), axis=1)
     predicted = model[t >= (SIM_PERIODS - 1) * cycle.cycle_time].max()
-    # the steady cycle's force on the frame as planned: within the budget, or a little over
-    # it where the ringing each arch leaves the other has not come to one fixed point
-    assert predicted <= FORCE * 1.12
-    # the simulator's modes ring a little more at 60 Hz than the model's (its step's forced
-    # gain), and its servo lags where sigma'' turns fast
-    assert run.peak_shaking_force <= predicted * 1.025
-    assert run.peak_shaking_force <= FORCE * 1.02
+    # the steady cycle of the repeated plan, as the single plan's check has it
+    assert predicted <= FORCE * (1.0 + FRAME_MARGIN)
+    # PyBullet's servo and stepped frame add up to about 1 % where sigma'' turns fast
+    assert run.peak_shaking_force <= FORCE * 1.01
     assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
 
 

@@ -101,23 +101,60 @@ def frame_reaction(frame, t, force, riding_mass, initial=None):
     return force - np.asarray(riding_mass, dtype=float)[..., None] * (accelerations @ directions)
 
 
-def frame_reaction_basis(frame, t, forces, riding_mass):
+def peak_frame_reaction(frame, t, force, riding_mass, initial=None):
+    """
+    Peak of :func:`frame_reaction` (N), at the samples and halfway between them.
+
+    A mode that rings at a tenth of the sample rate swings the force on the frame by a few
+    per cent between two samples; the midpoints, where a simulator's step reports its
+    constraint force, see that swing.  The force is linear between samples, as everywhere.
+    """
+    t, force, riding_mass = with_midpoints(t, force, np.broadcast_to(
+        np.asarray(riding_mass, dtype=float), np.shape(t)))
+    reaction = frame_reaction(frame, t, force, riding_mass, initial)
+    return float(np.linalg.norm(reaction, axis=1).max())
+
+
+def with_midpoints(t, *series):
+    """Return ``t`` (N,) and each series (N, ...) with the midpoint of every interval added."""
+    refined = []
+    for values in (t,) + series:
+        values = np.asarray(values)
+        fine = np.empty((2 * len(values) - 1,) + values.shape[1:],
+                        dtype=np.result_type(values, float))
+        fine[::2] = values
+        fine[1::2] = 0.5 * (values[:-1] + values[1:])
+        refined.append(fine)
+    return tuple(refined)
+
+
+def frame_reaction_basis(frame, t, forces, riding_mass, midpoints=False):
     """
     :func:`frame_reaction` of each of V shaking-force series ``forces`` (N, 3, V): (N, 3, V).
 
     The frame's response is linear in the force, so this is the matrix that takes the
     weights of V basis series to the force on the frame.  ``riding_mass`` M (kg) is a scalar.
+    With ``midpoints``, at the samples and halfway between them, in time order (2N - 1, 3, V),
+    as :func:`peak_frame_reaction` takes them: each midpoint half a hold step from its sample.
     """
     t, forces = np.asarray(t, dtype=float), np.asarray(forces, dtype=float)
     omega, damping, mass, directions = _mode_arrays(frame)
-    count, basis = len(t), forces.shape[2]
+    basis = forces.shape[2]
     loads = np.swapaxes(directions @ forces, 1, 2) / mass  # (N, V, K): V columns a mode
     loads = np.ascontiguousarray(np.swapaxes(loads, 1, 2))
+    shape, loads = loads.shape, loads.reshape(len(t), -1)
     column_omega, column_damping = np.repeat(omega, basis), np.repeat(damping, basis)
-    displacements, velocities = oscillator_response(t, loads.reshape(count, -1), column_omega,
-                                                    column_damping)
-    accelerations = (loads.reshape(count, -1) - 2.0 * column_damping * column_omega * velocities
-                     - column_omega ** 2 * displacements).reshape(loads.shape)
+    lam = _eigenvalue(column_omega, column_damping)
+    q = _propagate(t, *_hold_steps(t, loads, lam), -lam.real)
+    if midpoints:
+        half_steps, half_decay = _hold(0.5 * np.diff(t), loads[:-1],
+                                       0.5 * (loads[:-1] + loads[1:]), lam)
+        _, q, loads, forces = with_midpoints(t, q, loads, forces)
+        q[1::2] = half_decay * q[:-1:2] + half_steps
+        shape = (len(q),) + shape[1:]
+    displacements, velocities = _states(q, lam)
+    accelerations = (loads - 2.0 * column_damping * column_omega * velocities
+                     - column_omega ** 2 * displacements).reshape(shape)
     return forces - float(riding_mass) * (directions.T @ accelerations)
 
 
@@ -263,7 +300,11 @@ def _eigenvalue(omega, damping):
 
 def _hold_steps(t, load, lam):
     """Return the FOH steps w_k and the factors e^(lambda h_k) of every interval, (N - 1, F)."""
-    step = t[1:] - t[:-1]
+    return _hold(t[1:] - t[:-1], load[:-1], load[1:], lam)
+
+
+def _hold(step, start, end, lam):
+    """Return the FOH steps and factors of intervals ``step`` (M,), load from start to end."""
     # a few distinct steps (a plan's, or plans joined): each one's phi once
     distinct, which = np.unique(np.round(step / step.max(), 12), return_inverse=True)
     if distinct[-1] - distinct[0] <= _EVEN_STEPS:
@@ -272,8 +313,8 @@ def _hold_steps(t, load, lam):
     z = lam * step
     expm1 = np.expm1(z)
     phi2 = (z * expm1 + z - expm1) / z ** 2
-    load = load.astype(complex)  # one cast, not one per product
-    steps = load[1:] * (step * (expm1 / z - phi2))[which] + load[:-1] * (step * phi2)[which]
+    steps = (end.astype(complex) * (step * (expm1 / z - phi2))[which]
+             + start.astype(complex) * (step * phi2)[which])
     return steps, (expm1 + 1.0)[which] if len(step) > 1 else np.broadcast_to(
         expm1 + 1.0, steps.shape)
 

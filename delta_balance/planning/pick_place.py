@@ -18,8 +18,7 @@ import functools
 import math
 
 from delta_balance.model.description import check_payload, RobotDescriptionError
-from delta_balance.model.dynamics import peak_magnitude
-from delta_balance.model.frame_response import frame_figures, frame_reaction, modal_response
+from delta_balance.model.frame_response import frame_figures, modal_response, peak_frame_reaction
 from delta_balance.planning.arch import CornerPath, make_arch
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.move import plan_move
@@ -290,10 +289,11 @@ def frame_force(frame, timed_plans, end, ringing=None):
     Peak force (N) on ``frame`` of plans run at their start times, until ``end`` s.
 
     Between the plans the robot is at rest: its force steps to 0 after each (over
-    LOAD_STEP) and the frame rings on.  ``timed_plans`` are (start s, Plan), in order; the
+    LOAD_STEP) and the frame rings on; the peak is taken at the samples and halfway between
+    them (frame_response.peak_frame_reaction).  ``timed_plans`` are (start s, Plan), in order; the
     frame starts at rest at 0, or in the FrameState ``ringing``.
     """
-    return peak_magnitude(frame_reaction(frame, *shaking_timeline(timed_plans, end), ringing))
+    return peak_frame_reaction(frame, *shaking_timeline(timed_plans, end), ringing)
 
 
 def ringing_after(frame, timed_plans, end, ringing=None):
@@ -320,7 +320,7 @@ def shaking_timeline(timed_plans, end):
         force.append(zero)
         mass.append(mass[-1][:2])
     t = np.concatenate(t)
-    keep = np.concatenate([np.diff(t) > 0.0, [True]])  # where plans meet, the later sample
+    keep = np.concatenate([np.diff(t) > 1e-9, [True]])  # where plans meet, the later sample
     return t[keep], np.concatenate(force)[keep], np.concatenate(mass)[keep]
 
 

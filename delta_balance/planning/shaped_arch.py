@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import functools
 import math
 
-from delta_balance.model.dynamics import peak_magnitude
 from delta_balance.model.frame_response import (band_count, frame_figures, frame_reaction,
-                                                frame_reaction_basis)
+                                                frame_reaction_basis, peak_frame_reaction,
+                                                with_midpoints)
 from delta_balance.model.mass_model import centre_of_mass, PointMasses
 from delta_balance.planning.budget import MAX_DURATION
 from delta_balance.planning.move import plan_move
@@ -58,8 +58,9 @@ FRAME_MARGIN = 0.005
 """The sampled plans' force on the frame may exceed the budget by this fraction."""
 SERVO_MARGIN = 0.005
 """
-The LP keeps the force on the frame this fraction under the budget: where sigma'' turns fast
-the servo's transient adds about that in the compliant simulator, which the model lacks.
+The LP keeps the force on the frame this fraction under the budget: the compliant
+simulator's servo and its stepped frame, which the model lacks, add about that where sigma''
+turns fast (doc/cycles.md).
 """
 FIRST_BASES = 32
 """Arch shapes whose first LP's basis starts the next arch of that shape."""
@@ -82,8 +83,9 @@ class _Model:
     """
     The arch's linear maps at one set of durations, on the V knot values of sigma''.
 
-    ``reaction`` (N, 3, V): the force on the frame at the N samples, over the budget, and
-    ``free`` (N, 3) what the ringing the arch starts with adds to it;
+    ``reaction`` (N, 3, V): the force on the frame at N points, over the budget, and
+    ``free`` (N, 3) what the ringing the arch starts with adds to it, the points being the
+    samples and the midpoints between them, each in ``segment`` at ``tau``;
     ``residuals``: each mode's complex residual z (m), (F, V), at the frequencies ``bands``:
     the exact check's band grid (frame_figures) first, then the LP's cut frequencies.
     """
@@ -184,9 +186,11 @@ class _ArchProblem:
         # F(t) = -M S'' = s u sigma'', with s = -M L_k / T_k^2 of the sample's segment k
         force_scale = (-mass * self.lengths / durations ** 2)[segment]
         reaction = frame_reaction_basis(self.frame, t, directions[:, :, None] * (
-            force_scale / self.budget)[:, None, None] * interpolation[:, None, :], mass)
-        free = np.zeros((len(t), 3)) if self.ringing is None else frame_reaction(
-            self.frame, t, np.zeros((len(t), 3)), mass, self.ringing) / self.budget
+            force_scale / self.budget)[:, None, None] * interpolation[:, None, :], mass,
+            midpoints=True)
+        points = with_midpoints(t)[0]
+        free = np.zeros((len(points), 3)) if self.ringing is None else frame_reaction(
+            self.frame, points, np.zeros((len(points), 3)), mass, self.ringing) / self.budget
         checked = [self.frame.band(mode, band_count(self.frame, mode, t[-1]))
                    for mode in self.frame.modes]
         bands = [np.concatenate([grid] + [cut[2] for cut in self.cuts
@@ -196,7 +200,11 @@ class _ArchProblem:
                                       (force_scale * (directions @ mode.direction)
                                        / mode.modal_mass)[:, None] * interpolation)
                      for mode, band in zip(self.frame.modes, bands)]
-        return _Model(segment, tau, reaction, free, bands, residuals,
+        # the force rows' points: the samples and the midpoints, each in its sample's segment
+        ahead = np.where(segment[1:] == segment[:-1], tau[1:], 1.0)
+        _, points_tau, points_segment = with_midpoints(t, tau, segment)
+        points_tau[1::2], points_segment[1::2] = 0.5 * (tau[:-1] + ahead), segment[:-1]
+        return _Model(points_segment.astype(int), points_tau, reaction, free, bands, residuals,
                       [len(grid) for grid in checked])
 
     def solve(self, durations):
@@ -429,8 +437,8 @@ def _shaped_arch(robot, segments, payload, max_frame_force, rate, ringing):
         joined = join_plans(plans)
         worst = frame_figures(frame, joined.t, joined.shaking_force)[
             'frame_worst_residual_amplitude']
-        peak = peak_magnitude(frame_reaction(frame, joined.t, joined.shaking_force,
-                                             joined.moving_mass, ringing))
+        peak = peak_frame_reaction(frame, joined.t, joined.shaking_force, joined.moving_mass,
+                                   ringing)
         if worst <= frame.residual_tolerance * (1.0 + CHECK_SLACK) and \
                 peak <= max_frame_force * (1.0 + FRAME_MARGIN):
             return plans
