@@ -13,7 +13,7 @@ from delta_balance.model.frame_response import (band_count, frame_figures, frame
                                                 free_vibration_peak, modal_response,
                                                 oscillator_response,
                                                 residual_amplitude, residual_spectrum,
-                                                settling_time)
+                                                residual_weights, settling_time)
 from delta_balance.planning.paper import PAPER_MOVE, summary
 from delta_balance.planning.planner import plan_move
 from delta_balance.planning.time_laws import TIME_LAWS
@@ -202,6 +202,20 @@ def test_a_long_heavily_damped_series_matches_lsim_across_blocks():
     assert np.abs(v[:, 0] - states[:, 1]).max() <= 1e-9 * np.abs(states[:, 1]).max()
     end = residual_spectrum(t, load[:, None], np.array([omega]), np.array([damping]))
     assert end == pytest.approx(residual_amplitude(x[-1], v[-1], omega, damping), rel=1e-9)
+
+
+def test_the_residual_weights_give_the_end_state_of_uneven_stamps_as_solve_ivp_does():
+    rng = np.random.default_rng(11)
+    t = np.sort(np.concatenate(([0.0, 0.2], rng.uniform(0.0, 0.2, 30))))
+    load = rng.normal(scale=5.0, size=len(t))  # m/s^2, linear between the stamps
+    omega, damping = 2 * math.pi * np.array([12.0, 31.0]), np.array([0.05, 0.4])
+    residuals = residual_weights(t, omega, damping) @ load
+    for residual, w, zeta in zip(residuals, omega, damping):
+        x, v = piecewise_solve_ivp(t, load, w, zeta)[-1]
+        damped = w * math.sqrt(1 - zeta ** 2)
+        assert residual == pytest.approx(complex((v + zeta * w * x) / damped, x), rel=1e-9)
+    spectrum = residual_spectrum(t, np.repeat(load[:, None], 2, axis=1), omega, damping)
+    assert np.abs(residuals) == pytest.approx(spectrum, rel=1e-12)
 
 
 def test_more_stamps_on_the_same_linear_pieces_change_nothing():

@@ -3,11 +3,10 @@
 from dataclasses import dataclass
 
 from delta_balance import load_robot, plan_move, PlanningError, RobotDescriptionError
-from delta_balance.model.frame_response import frame_figures
+from delta_balance.model.frame_response import frame_figures, residual_weights
 from delta_balance.planning.paper import PAPER_MOVE
 from delta_balance.planning.sampling import sample_times
-from delta_balance.planning.shaped import (band_amplitudes, DURATION_TOLERANCE, residual_weights,
-                                           shaped_law)
+from delta_balance.planning.shaped import band_amplitudes, DURATION_TOLERANCE, shaped_law
 from delta_balance.planning.shaped_plots import plot_tradeoff, tradeoff
 from delta_balance.planning.time_laws import TIME_LAWS
 import numpy as np
@@ -69,15 +68,16 @@ def test_residual_weights_match_solve_ivp_and_the_free_vibration():
     modal = np.sin(40 * t) + 30 * t  # m/s^2, linear between the samples
     mode = Mode((1.0, 0.0, 0.0), 15.0, 0.3, 1.0)
     frequencies = np.array([9.0, 15.0, 31.0])
-    amplitude = np.abs(residual_weights(t, frequencies, mode.damping) @ modal)
+    amplitude = np.abs(residual_weights(t, 2 * np.pi * frequencies, mode.damping) @ modal)
     expected = ivp_residuals(lambda s: np.array([np.interp(s, t, modal), 0, 0]), t[-1], mode,
                              frequencies)
     assert amplitude == pytest.approx(expected, rel=1e-7)
-    # After the move the mode rings freely: x(t) = A e^(-zeta w s) cos(w_d s + phi).
+    # After the move the mode rings freely: x(t) = A e^(-zeta w s) sin(w_d s + phi), from
+    # z = (x' + zeta w x) / w_d + i x.
     omega = 2 * np.pi * frequencies[1]
-    z = residual_weights(t, frequencies[1:2], mode.damping)[0] @ modal
-    state = [z.real, omega * np.sqrt(1 - mode.damping ** 2) * z.imag - mode.damping * omega
-             * z.real]
+    z = residual_weights(t, [omega], mode.damping)[0] @ modal
+    state = [z.imag, omega * np.sqrt(1 - mode.damping ** 2) * z.real - mode.damping * omega
+             * z.imag]
     s = np.linspace(0, 2 / frequencies[1], 2001)
     free = solve_ivp(lambda _, y: [y[1], -2 * mode.damping * omega * y[1] - omega ** 2 * y[0]],
                      (0, s[-1]), state, t_eval=s, rtol=1e-11, atol=1e-14).y[0]

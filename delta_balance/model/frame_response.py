@@ -150,6 +150,25 @@ def residual_spectrum(t, load, omega, damping):
     return np.abs(_end_state(*_hold_steps(t, load, lam))) / lam.imag  # A = |q| / w_d
 
 
+def residual_weights(t, omega, damping):
+    """
+    Complex weights W (F, N) of a mode's residual: z = W @ g, |z| its free amplitude after t[-1].
+
+    A load g (N,) m/s^2 at the times ``t`` (N,), linear in between, drives each of F modes
+    (``omega`` (F,), ``damping`` (F,) or one for all) from rest at t[0]; z = q / w_d =
+    (x' + zeta w x) / w_d + i x at t[-1] is the end state of :func:`oscillator_response` as
+    a linear map of the samples: an LP's rows.
+    """
+    t = np.asarray(t, dtype=float)
+    lam = _eigenvalue(np.asarray(omega, dtype=float), damping)
+    rising, holding, decay, which = _hold_factors(t, lam)
+    carry = _carry(decay[which])
+    weights = np.zeros((len(t), len(lam)), dtype=complex)
+    weights[:-1] = holding[which] * carry
+    weights[1:] += rising[which] * carry
+    return weights.T / lam.imag[:, None]
+
+
 def residual_amplitude(displacement, velocity, omega, damping):
     """
     Amplitude A = sqrt(x^2 + ((x' + zeta w x) / w_d)^2) of the free vibration from (x, x').
@@ -263,6 +282,19 @@ def _eigenvalue(omega, damping):
 
 def _hold_steps(t, load, lam):
     """Return the FOH steps w_k and the factors e^(lambda h_k) of every interval, (N - 1, F)."""
+    rising, holding, decay, which = _hold_factors(t, lam)
+    load = load.astype(complex)  # one cast, not one per product
+    steps = load[1:] * rising[which] + load[:-1] * holding[which]
+    return steps, decay[which] if len(which) > 1 else np.broadcast_to(decay, steps.shape)
+
+
+def _hold_factors(t, lam):
+    """
+    Return the FOH factors of each distinct step h (G, F) and the step of each interval (N - 1,).
+
+    The factors are h (phi_1 - phi_2), h phi_2 and e^(lambda h): over an interval of step h,
+    w_k = g_(k+1) h (phi_1 - phi_2) + g_k h phi_2.
+    """
     step = t[1:] - t[:-1]
     # a few distinct steps (a plan's, or plans joined): each one's phi once
     distinct, which = np.unique(np.round(step / step.max(), 12), return_inverse=True)
@@ -272,10 +304,7 @@ def _hold_steps(t, load, lam):
     z = lam * step
     expm1 = np.expm1(z)
     phi2 = (z * expm1 + z - expm1) / z ** 2
-    load = load.astype(complex)  # one cast, not one per product
-    steps = load[1:] * (step * (expm1 / z - phi2))[which] + load[:-1] * (step * phi2)[which]
-    return steps, (expm1 + 1.0)[which] if len(step) > 1 else np.broadcast_to(
-        expm1 + 1.0, steps.shape)
+    return step * (expm1 / z - phi2), step * phi2, expm1 + 1.0, which
 
 
 def _propagate(t, steps, decay, decay_rate):
@@ -299,9 +328,14 @@ def _propagate(t, steps, decay, decay_rate):
 
 def _end_state(steps, decay):
     """Return q at t[-1], sum_k w_k e^(lambda (t[-1] - t_{k+1})), (F,): every factor decays."""
-    carry = np.ones(steps.shape, dtype=complex)
+    return (steps * _carry(decay)).sum(axis=0)
+
+
+def _carry(decay):
+    """Return e^(lambda (t[-1] - t_{k+1})) of every interval k, (N - 1, F), from its e^z."""
+    carry = np.ones(decay.shape, dtype=complex)
     np.cumprod(decay[:0:-1], axis=0, out=carry[-2::-1])
-    return (steps * carry).sum(axis=0)
+    return carry
 
 
 def _states(q, lam):

@@ -14,6 +14,7 @@ import math
 import numbers
 
 from delta_balance.model.description import RobotDescriptionError
+from delta_balance.model.frame_response import residual_weights
 from delta_balance.planning.sampling import PlanningError, sample_times
 from delta_balance.planning.time_laws import BangBang
 import numpy as np
@@ -114,7 +115,7 @@ def shaped_law(duration, rate, moving_mass, displacement, modes, frequency_uncer
                      |z_m(f)| <= tol  for every mode m and f in its band f_m (1 -+ u),
                      |a_(k+1) - a_k| / (tau_(k+1) - tau_k) <= J T^3 / |D|  (if jerk_max),
 
-    z_m(f) being the mode's residual (:func:`residual_weights`) under the frame force
+    z_m(f) being the mode's residual (frame_response.residual_weights) under the frame force
     -M D sigma'' / T^2.  ``modes`` are objects with ``direction`` ((3,) unit), ``frequency``
     (Hz), ``damping`` and ``modal_mass`` (kg); ``displacement`` D = S_end - S_start (m);
     ``jerk_max`` J in m/s^3 along D, which also makes sigma'' start and end at 0.  An
@@ -145,32 +146,6 @@ def clear_cache():
     _solve.cache_clear()
 
 
-def residual_weights(t, frequencies, damping):
-    """
-    Complex weights W (F, N) of a mode's residual: z = W @ g, |z| its free amplitude after t[-1].
-
-    g (N,) is the modal force per unit modal mass (m/s^2) sampled at the times t (N,), linear
-    in between (first-order hold, so exact); each frequency (F,) in Hz, with ``damping`` zeta,
-    is a mode x'' + 2 zeta w x' + w^2 x = g at rest at t[0].  z = x + i (x' + zeta w x) / w_d
-    at t[-1] = T, i.e. z = (i / w_d) int exp(-lambda (T - s)) g(s) ds, lambda = zeta w + i w_d.
-    """
-    t = np.asarray(t, dtype=float)
-    omega = 2.0 * np.pi * np.asarray(frequencies, dtype=float)[:, None]
-    damped = omega * math.sqrt(1.0 - damping ** 2)
-    decay = damping * omega + 1j * damped
-    step = np.diff(t)
-    beta = decay * step
-    growth = np.expm1(beta)
-    mean = growth / beta  # int_0^1 exp(beta v) dv
-    ramp = (beta + (beta - 1.0) * growth) / beta ** 2  # int_0^1 v exp(beta v) dv
-    # exp(-lambda (T - t_j)) = prod_(k >= j) exp(-beta_k): one exponential per interval
-    start = step * np.cumprod((1.0 / (1.0 + growth))[:, ::-1], axis=1)[:, ::-1]
-    weights = np.zeros((omega.shape[0], len(t)), dtype=complex)
-    weights[:, :-1] = start * (mean - ramp)
-    weights[:, 1:] += start * ramp
-    return 1j / damped * weights
-
-
 def band_amplitudes(t, frame_force, modes, frequency_uncertainty, count=CHECK_FREQUENCIES):
     """
     Residual amplitudes (m) of each mode over its band: frequencies and amplitudes (modes, F).
@@ -183,7 +158,7 @@ def band_amplitudes(t, frame_force, modes, frequency_uncertainty, count=CHECK_FR
                       for mode in modes])
     # einsum, not @: OpenBLAS's threaded complex product stalls next to HiGHS's worker thread
     amplitudes = np.array([
-        np.abs(np.einsum('fn,n->f', residual_weights(t, band, mode.damping),
+        np.abs(np.einsum('fn,n->f', residual_weights(t, 2.0 * np.pi * band, mode.damping),
                          frame_force @ np.asarray(mode.direction, dtype=float)
                          / mode.modal_mass))
         for mode, band in zip(modes, bands)])
@@ -400,9 +375,9 @@ def _bound_rows(move, nodes, bands):
     """
     t = nodes * move.duration
     turns = np.exp(-2j * np.pi * np.arange(POLYGON_SIDES) / POLYGON_SIDES)[None, :, None]
-    residual = [(residual_weights(t, band, mode.damping)[:, None, :] * turns).real.reshape(
-        -1, len(t)) * (scale / move.tolerance)
-        for mode, band, scale in zip(move.modes, bands, _modal_scales(move))]
+    residual = [(residual_weights(t, 2.0 * np.pi * band, mode.damping)[:, None, :] * turns)
+                .real.reshape(-1, len(t)) * (scale / move.tolerance)
+                for mode, band, scale in zip(move.modes, bands, _modal_scales(move))]
     residual = np.vstack(residual) if residual else np.zeros((0, len(t)))
     residual = np.hstack([residual, np.full((len(residual), 1),
                                             -math.cos(math.pi / POLYGON_SIDES))])

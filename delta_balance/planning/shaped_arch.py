@@ -19,15 +19,14 @@ import math
 
 from delta_balance.model.dynamics import peak_magnitude
 from delta_balance.model.frame_response import (band_count, frame_figures, frame_reaction,
-                                                frame_reaction_basis)
+                                                frame_reaction_basis, residual_weights)
 from delta_balance.model.mass_model import centre_of_mass, PointMasses
 from delta_balance.planning.budget import MAX_DURATION
 from delta_balance.planning.planner import (check_limits, join_plans, LimitError, plan_law,
                                             plan_move)
 from delta_balance.planning.sampling import PlanningError, sample_times
 from delta_balance.planning.shaped import (CHECK_SLACK, frequency_band, lp_band_count, on_rest,
-                                           piecewise_linear_law, POLYGON_SIDES,
-                                           residual_weights, rest_rows)
+                                           piecewise_linear_law, POLYGON_SIDES, rest_rows)
 import highspy
 import numpy as np
 from threadpoolctl import ThreadpoolController
@@ -192,7 +191,7 @@ class _ArchProblem:
         bands = [np.concatenate([grid] + [cut[2] for cut in self.cuts
                                           if cut[0] == 'band' and cut[1] == index])
                  for index, grid in enumerate(checked)]
-        residuals = [_complex_product(residual_weights(t, band, mode.damping),
+        residuals = [_complex_product(residual_weights(t, 2.0 * np.pi * band, mode.damping),
                                       (force_scale * (directions @ mode.direction)
                                        / mode.modal_mass)[:, None] * interpolation)
                      for mode, band in zip(self.frame.modes, bands)]
