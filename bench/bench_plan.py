@@ -73,7 +73,8 @@ def main():
 
     figures = median_seconds(lambda: frame_figures(frame, plan.t, plan.shaking_force), 1000)
     total = median_seconds(planned_with_figures, 300)
-    bands = [band_count(frame, mode, move.duration) for mode in frame.modes]
+    bands = [band_count(mode.frequency, frame.frequency_uncertainty, move.duration)
+             for mode in frame.modes]
     print(f'frame figures, {len(frame.modes)} modes at {[mode.frequency for mode in frame.modes]}'
           f' Hz, bands of {bands} frequencies:')
     print(f'  frame_figures         median {figures * 1e3:8.3f} ms  (goal: well under 0.3 ms)')

@@ -9,9 +9,9 @@ from delta_balance.cli import main
 from delta_balance.model.description import (default_robot_path, load_robot, robot_from_dict,
                                              RobotDescriptionError)
 from delta_balance.model.frame import Frame, frame_from_dict, FrameMode, highest_frequency
-from delta_balance.model.frame_response import (band_count, frame_figures, frame_reaction,
-                                                free_vibration_peak, modal_response,
-                                                oscillator_response,
+from delta_balance.model.frame_response import (band_count, band_frequencies, frame_figures,
+                                                frame_reaction, free_vibration_peak,
+                                                modal_response, oscillator_response,
                                                 residual_amplitude, residual_spectrum,
                                                 residual_weights, settling_time)
 from delta_balance.planning.paper import PAPER_MOVE, summary
@@ -143,13 +143,20 @@ def test_a_missing_frame_key_is_refused(paper_data):
 
 
 def test_the_band_spans_f_plus_minus_u_and_holds_f(robot):
-    frame, mode = robot.frame, robot.frame.modes[2]
-    count = band_count(frame, mode, PAPER_MOVE.duration)
-    band = frame.band(mode, count)
-    assert count % 2 == 1 and band[count // 2] == pytest.approx(60.0)
-    assert (band[0], band[-1]) == pytest.approx((54.0, 66.0))
-    assert np.diff(band).max() <= 0.09 / PAPER_MOVE.duration
-    assert frame.band(mode, 1) == pytest.approx([60.0])
+    frequency, uncertainty = robot.frame.modes[2].frequency, robot.frame.frequency_uncertainty
+    count = band_count(frequency, uncertainty, PAPER_MOVE.duration)
+    frequencies = band_frequencies(frequency, uncertainty, count)
+    assert count % 2 == 1 and frequencies[count // 2] == pytest.approx(60.0)
+    assert (frequencies[0], frequencies[-1]) == pytest.approx((54.0, 66.0))
+    assert np.diff(frequencies).max() <= 0.09 / PAPER_MOVE.duration
+    assert band_frequencies(frequency, uncertainty, 1) == pytest.approx([60.0])
+    # an LP's band: ``density`` frequencies per 1 / T of band width, the ends included
+    for density in (1.0, 3.0):
+        lp = band_frequencies(frequency, uncertainty,
+                              band_count(frequency, uncertainty, PAPER_MOVE.duration, density))
+        assert (lp[0], lp[-1]) == pytest.approx((54.0, 66.0))
+        assert np.diff(lp).max() <= 1.0 / (density * PAPER_MOVE.duration)
+        assert np.diff(lp).max() > 1.0 / (density * PAPER_MOVE.duration) / 2
 
 
 # The response against independent routes
@@ -324,7 +331,7 @@ def test_the_worst_residual_over_the_band_is_found_within_one_percent(robot, pla
     for plan in plans.values():
         figures = frame_figures(frame, plan.t, plan.shaking_force)
         for mode, entry in zip(frame.modes, figures['frame']):
-            dense = frame.band(mode, 2001)
+            dense = band_frequencies(mode.frequency, frame.frequency_uncertainty, 2001)
             load = plan.shaking_force @ mode.direction / mode.modal_mass
             truth = residual_spectrum(plan.t, np.repeat(load[:, None], len(dense), axis=1),
                                       2 * math.pi * dense, np.full(len(dense), mode.damping))

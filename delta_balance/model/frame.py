@@ -64,12 +64,6 @@ class Frame:
     residual_tolerance: float
     settle_tolerance: float
 
-    def band(self, mode, count):
-        """Return ``count`` frequencies (Hz) evenly spaced over f (1 -+ u) of ``mode``."""
-        half = (count - 1) / 2.0  # np.linspace without its overhead, f itself for count = 1
-        return mode.frequency * (1.0 + self.frequency_uncertainty
-                                 * (np.arange(count) - half) / max(half, 1.0))
-
 
 def highest_frequency(frame):
     """Return the highest frequency (Hz) a mode of ``frame`` may have, max f_k (1 + u)."""

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-BAND_SPACING = 0.09  # band frequencies are spaced by at most BAND_SPACING / duration, Hz
+BAND_SPACING = 0.09  # the exact check's band frequencies are at most BAND_SPACING / T Hz apart
 _EVEN_STEPS = 1e-12  # relative spread of the sample steps below which they are one step
 _MAX_GROWTH = 500.0  # largest zeta w (t - t_b) inside one block of the cumulative sum
 _BOTH_SIGNS = np.array([1.0, -1.0])[:, None, None]
@@ -213,18 +213,29 @@ def settling_time(amplitude, omega, damping, tolerance):
     return np.where(np.less_equal(amplitude, tolerance), 0.0, time)
 
 
-def band_count(frame, mode, duration):
+def band_count(frequency, uncertainty, duration, density=None):
     """
-    Return how many frequencies (odd, so that f is one of them) sample the band of ``mode``.
+    Return how many frequencies sample the band f (1 -+ u) of a force lasting ``duration`` T.
 
-    They are spaced by at most BAND_SPACING / duration.  The residual is the magnitude of a
-    transform of a force lasting ``duration`` T, a function of frequency of exponential type
-    pi T: by Bernstein's inequality it keeps cos(pi T df) of its largest value df away from
-    it (exactly so undamped), so a maximum half a spacing from the nearest sample is missed
-    by at most 1 - cos(0.045 pi) = 1 %.
+    An LP's rows take ``density`` per 1 / T of band width.  The exact check (no density)
+    takes an odd count, so that f is one of them, spaced by at most BAND_SPACING / T: the
+    residual is the magnitude of a transform of the force, a function of frequency of
+    exponential type pi T; by Bernstein's inequality it keeps cos(pi T df) of its largest
+    value df away from it (exactly so undamped), so a maximum half a spacing from the nearest
+    sample is missed by at most 1 - cos(0.045 pi) = 1 %.
     """
-    spread = frame.frequency_uncertainty * mode.frequency
-    return 2 * math.ceil(spread * duration / BAND_SPACING) + 1
+    if density is None:
+        return 2 * math.ceil(uncertainty * frequency * duration / BAND_SPACING) + 1
+    return 1 + math.ceil(density * 2.0 * uncertainty * frequency * duration)
+
+
+def band_frequencies(frequency, uncertainty, count):
+    """Return ``count`` frequencies (Hz) evenly spaced over f (1 -+ u), f itself for count 1."""
+    if count == 1:
+        return np.array([float(frequency)])
+    unit = np.arange(count) * (2.0 / (count - 1)) - 1.0  # np.linspace(-1, 1) without its
+    unit[-1] = 1.0  # overhead, to the last bit
+    return frequency * (1.0 + uncertainty * unit)
 
 
 def frame_figures(frame, t, force):
@@ -240,7 +251,10 @@ def frame_figures(frame, t, force):
     """
     t, force = _series(t, force)
     omega, damping, mass, directions = _mode_arrays(frame)
-    bands = [frame.band(mode, band_count(frame, mode, t[-1] - t[0])) for mode in frame.modes]
+    uncertainty = frame.frequency_uncertainty
+    bands = [band_frequencies(mode.frequency, uncertainty,
+                              band_count(mode.frequency, uncertainty, t[-1] - t[0]))
+             for mode in frame.modes]
     sizes = np.array([len(band) for band in bands])
     first = np.cumsum(sizes) - sizes
     nominal = first + sizes // 2  # f itself, the middle of its odd band

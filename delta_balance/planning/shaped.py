@@ -14,7 +14,7 @@ import math
 import numbers
 
 from delta_balance.model.description import RobotDescriptionError
-from delta_balance.model.frame_response import residual_weights
+from delta_balance.model.frame_response import band_count, band_frequencies, residual_weights
 from delta_balance.planning.sampling import PlanningError, sample_times
 from delta_balance.planning.time_laws import BangBang
 import numpy as np
@@ -154,7 +154,7 @@ def band_amplitudes(t, frame_force, modes, frequency_uncertainty, count=CHECK_FR
     each band f (1 -+ u) is sampled at ``count`` frequencies.
     """
     frame_force = np.asarray(frame_force, dtype=float)
-    bands = np.array([frequency_band(mode.frequency, frequency_uncertainty, count)
+    bands = np.array([band_frequencies(mode.frequency, frequency_uncertainty, count)
                       for mode in modes])
     # einsum, not @: OpenBLAS's threaded complex product stalls next to HiGHS's worker thread
     amplitudes = np.array([
@@ -222,8 +222,8 @@ def _optimum(move):
     and min p into max q = sigma_b(1).  A band whose fine-grid residual breaks the tolerance
     gets the frequencies of its broken local maxima added, and the LP is solved again.
     """
-    bands = [frequency_band(mode.frequency, move.uncertainty, _band_count(mode, move))
-             for mode in move.modes]
+    bands = [band_frequencies(mode.frequency, move.uncertainty, band_count(
+        mode.frequency, move.uncertainty, move.duration, BAND_DENSITY)) for mode in move.modes]
     nodes = _nodes(move)
     rest, rest_values = rest_rows(nodes, move.jerk_max is not None)
     bounds = np.tile([-1.0, 1.0], (len(nodes) + 1, 1))
@@ -330,20 +330,6 @@ def _modal_scales(move):
     """Modal force per unit sigma'' (m/s^2) of each mode: -M (D . d_m) / (T^2 m_m)."""
     return [-move.moving_mass * float(np.dot(move.displacement, mode.direction))
             / (move.duration ** 2 * mode.modal_mass) for mode in move.modes]
-
-
-def _band_count(mode, move):
-    return lp_band_count(mode.frequency, move.uncertainty, move.duration)
-
-
-def lp_band_count(frequency, uncertainty, duration, density=BAND_DENSITY):
-    """Return how many frequencies sample a band f (1 -+ u) in an LP: ``density`` per 1 / T."""
-    return 1 + math.ceil(density * 2.0 * uncertainty * frequency * duration)
-
-
-def frequency_band(frequency, uncertainty, count):
-    """``count`` frequencies (Hz) evenly over f (1 -+ u)."""
-    return frequency * (1.0 + uncertainty * np.linspace(-1.0, 1.0, count))
 
 
 def rest_rows(nodes, pinned_ends):

@@ -18,15 +18,16 @@ import functools
 import math
 
 from delta_balance.model.dynamics import peak_magnitude
-from delta_balance.model.frame_response import (band_count, frame_figures, frame_reaction,
-                                                frame_reaction_basis, residual_weights)
+from delta_balance.model.frame_response import (band_count, band_frequencies, frame_figures,
+                                                frame_reaction, frame_reaction_basis,
+                                                residual_weights)
 from delta_balance.model.mass_model import centre_of_mass, PointMasses
 from delta_balance.planning.budget import MAX_DURATION
 from delta_balance.planning.planner import (check_limits, join_plans, LimitError, plan_law,
                                             plan_move)
 from delta_balance.planning.sampling import PlanningError, sample_times
-from delta_balance.planning.shaped import (CHECK_SLACK, frequency_band, lp_band_count, on_rest,
-                                           piecewise_linear_law, POLYGON_SIDES, rest_rows)
+from delta_balance.planning.shaped import (CHECK_SLACK, on_rest, piecewise_linear_law,
+                                           POLYGON_SIDES, rest_rows)
 import highspy
 import numpy as np
 from threadpoolctl import ThreadpoolController
@@ -133,7 +134,7 @@ class _ArchProblem:
         self.cuts = [('force', np.repeat(segment_of, 2), np.repeat(np.concatenate(self.nodes), 2),
                       np.repeat(self.directions[segment_of], 2, axis=0)
                       * np.tile([[1.0], [-1.0]], (len(segment_of), 1)))]
-        self.cuts += [('band', index, frequency_band(mode.frequency, uncertainty, lp_band_count(
+        self.cuts += [('band', index, band_frequencies(mode.frequency, uncertainty, band_count(
             mode.frequency, uncertainty, duration, BAND_DENSITY)), None)
             for index, mode in enumerate(self.frame.modes)]
         self.highs = highspy.Highs()
@@ -186,7 +187,9 @@ class _ArchProblem:
             force_scale / self.budget)[:, None, None] * interpolation[:, None, :], mass)
         free = np.zeros((len(t), 3)) if self.ringing is None else frame_reaction(
             self.frame, t, np.zeros((len(t), 3)), mass, self.ringing) / self.budget
-        checked = [self.frame.band(mode, band_count(self.frame, mode, t[-1]))
+        uncertainty = self.frame.frequency_uncertainty
+        checked = [band_frequencies(mode.frequency, uncertainty,
+                                    band_count(mode.frequency, uncertainty, t[-1]))
                    for mode in self.frame.modes]
         bands = [np.concatenate([grid] + [cut[2] for cut in self.cuts
                                           if cut[0] == 'band' and cut[1] == index])
