@@ -4,8 +4,11 @@ The topic contract of the node suite: topic names, status names, messages and ke
 Cell controllers, the nodes, the metrics and the tests rely on these: add, rename none.
 Topic names are relative, so they land in the namespace a node runs in (default /delta).
 Statuses are diagnostic_msgs/DiagnosticArray of one DiagnosticStatus whose ``name`` is a
-:class:`Source`, ``message`` an :class:`Event` and ``values`` key/value strings.
+:class:`Source`, ``message`` an :class:`Event` and ``values`` key/value strings, written
+and read by the functions at the end.
 """
+
+import numpy as np
 
 NAMESPACE = '/delta'
 BASE_FRAME = 'delta_base'
@@ -107,6 +110,37 @@ class Key:
 
 
 TRUE, FALSE = 'true', 'false'  # how a boolean value is written
+
+
+def status_text(value):
+    """
+    Write a KeyValue value the way every status of the suite does.
+
+    Floats with repr precision (they read back exactly), vectors as "x,y,z", booleans as
+    true/false, anything else as ``str`` gives it.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return TRUE if value else FALSE
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return ','.join(status_text(float(item)) for item in value)
+    return str(value)
+
+
+def status_vector(text):
+    """Read back a vector that :func:`status_text` wrote as "x,y,z": a float array."""
+    return np.array([float(part) for part in text.split(',')])
+
+
+def status_values(status):
+    """Return the key/values of a DiagnosticStatus, rclpy's or a bag's, as a dict of texts."""
+    return {pair.key: pair.value for pair in status.values}
+
+
+def status_dict(status):
+    """Return a DiagnosticStatus as a dict: its key/values, ``message`` and ``level``."""
+    return dict(status_values(status), message=status.message, level=status.level)
 
 
 def stamp_seconds(stamp):

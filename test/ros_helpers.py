@@ -125,8 +125,7 @@ class Rig(Node):
 
 def metrics_of(array):
     (status,) = array.status
-    return dict({pair.key: pair.value for pair in status.values}, level=status.level,
-                message=status.message)
+    return protocol.status_dict(status)
 
 
 def trajectory_message(joint_names, times, positions, velocities=None, accelerations=None,
@@ -227,8 +226,8 @@ class Probe:
 
     def _on_status(self, array):
         for status in array.status:
-            values = {value.key: value.value for value in status.values}
-            values.update(message=status.message, level=status.level, name=status.name,
+            values = protocol.status_dict(status)
+            values.update(name=status.name,
                           trajectory_id=int(values.get('trajectory_id', -1)),
                           stamp=array.header.stamp.sec * NANOSECONDS
                           + array.header.stamp.nanosec)

@@ -144,7 +144,7 @@ def planned_goals(executor, client, goals, statuses, targets, deadline):
             (answer,) = statuses[-1].status
             if answer.message == Event.PLANNED:
                 break
-            values = {pair.key: pair.value for pair in answer.values}
+            values = protocol.status_values(answer)
             assert values.get(Key.TRANSIENT) == TRUE, answer
 
 
@@ -178,12 +178,12 @@ def test_a_bag_holds_every_trajectory_and_status_of_a_client_that_starts_with_th
         # then the nodes are stopped once the second move is done (the planner's last
         # messages had that long to reach the monitor) and the monitor hears the planner
         spin_until(executor, lambda: any(
-            status.message == Event.DONE and (Key.TRAJECTORY_ID, '2') in {
-                (pair.key, pair.value) for pair in status.values}
+            status.message == Event.DONE
+            and protocol.status_values(status).get(Key.TRAJECTORY_ID) == '2'
             for array in sim for status in array.status), 'the second move done', deadline)
         spin_until(executor, lambda: any(
-            (pair.key, pair.value) == (Key.MEASURING, TRUE)
-            for array in monitor[-1:] for pair in array.status[0].values),
+            protocol.status_values(array.status[0]).get(Key.MEASURING) == TRUE
+            for array in monitor[-1:]),
             'the monitor to measure', deadline)
         assert len(trajectories) == 2
     finally:

@@ -15,7 +15,7 @@ from delta_balance.nodes.cycle_request import cycle_message
 from delta_balance.nodes.support import with_default_namespace
 from delta_balance.planning.pick_place import (BUDGET, LIFT, OBJECT_MASS, random_requests,
                                                standard_cycle)
-from delta_balance.protocol import Event, Key
+from delta_balance.protocol import Event, Key, status_vector
 import numpy as np
 import pytest
 import rclpy
@@ -116,7 +116,7 @@ def test_every_pick_a_new_one_runs_without_a_gap(cell, robot):
     assert all(request['message'] == Event.QUEUED for request in report.requests)
     # each request is the one asked for: its moves end at its place
     for request, (_, place) in zip(report.requests, ends):
-        np.testing.assert_allclose(np.array(request['place'].split(','), dtype=float), place,
+        np.testing.assert_allclose(status_vector(request['place']), place,
                                    atol=1e-9)
     # no gap in the chain: the sim idles at most 1 ms a cycle between a request and the next
     assert report.idle_time <= 1e-3 * (RANDOM_PICKS - 1), report.lines()

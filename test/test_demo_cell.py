@@ -13,7 +13,7 @@ import os
 from delta_balance import protocol
 from delta_balance.demo.processes import NodeProcesses, NODES
 from delta_balance.demo.scenario import CellMove, paper_scenario
-from delta_balance.nodes.cell_controller import CellController, status_values
+from delta_balance.nodes.cell_controller import CellController
 from delta_balance.nodes.support import with_default_namespace
 from delta_balance.planning.paper import BALANCED, PAPER_MOVE
 from diagnostic_msgs.msg import DiagnosticArray
@@ -76,9 +76,8 @@ def statuses_of(messages, topic):
     for _, data in messages[topic]:
         array = TYPESTORE.deserialize_cdr(data, 'diagnostic_msgs/msg/DiagnosticArray')
         for status in array.status:
-            values = {pair.key: pair.value for pair in status.values}
-            values.update(message=status.message,
-                          stamp=array.header.stamp.sec * NANOSECONDS + array.header.stamp.nanosec)
+            values = protocol.status_dict(status)
+            values.update(stamp=array.header.stamp.sec * NANOSECONDS + array.header.stamp.nanosec)
             found.append(values)
     return found
 
@@ -117,10 +116,10 @@ def test_the_bag_holds_every_topic_and_every_step_of_the_move(cell_run):
 
 def test_the_bag_has_the_metrics_that_were_received_live(cell_run):
     messages, counts = bag_messages(cell_run['bag'])
-    live = [status_values(status)
+    live = [protocol.status_dict(status)
             for array in cell_run['statuses'][protocol.MONITOR_METRICS]
             for status in array.status]
-    recorded = [status_values(status)
+    recorded = [protocol.status_dict(status)
                 for _, data in messages['/delta/monitor/metrics']
                 for status in deserialize_message(data, DiagnosticArray).status]
     assert recorded == live and len(live) >= 2  # the homing move, then the paper's move

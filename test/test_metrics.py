@@ -1,6 +1,7 @@
-"""Shaking metrics without ROS: tare, static moment of the configuration, moves, buffers."""
+"""Shaking metrics without ROS: tare, static moment, moves, buffers, the statuses' values."""
 
 import math
+from types import SimpleNamespace
 
 from delta_balance import load_robot, plan_move
 from delta_balance.analysis.buffer import SampleBuffer
@@ -9,7 +10,8 @@ from delta_balance.analysis.segmenter import MoveSegmenter, segment_moves
 from delta_balance.analysis.shaking import evaluate_move, static_model_wrench, TARE_WINDOW
 from delta_balance.model.description import GRAVITY
 from delta_balance.planning.paper import PAPER_MOVE, summary
-from delta_balance.protocol import Source
+from delta_balance.protocol import (Event, Key, Level, Source, status_dict, status_text,
+                                    status_values, status_vector, TRUE)
 from helpers import force_plate, OFFSET_FORCE, OFFSET_MOMENT, REST_SAMPLES, START
 import numpy as np
 import pytest
@@ -33,6 +35,19 @@ def plan(robot, request):
 def paper_move_record(plan):
     return ExecutedMove(trajectory_id='1', start=START, end=START + plan.duration,
                         payload=plan.payload, profile=plan.profile)
+
+
+def test_a_status_reads_back_what_its_values_were_written_as():
+    written = {Key.PAYLOAD: 0.1 + 0.2, 'start': np.array([0.1, -0.2, 1.0 / 3.0]),
+               Key.TRANSIENT: True, Key.TRAJECTORY_ID: 7}
+    status = SimpleNamespace(message=Event.PLANNED, level=Level.OK, values=[
+        SimpleNamespace(key=key, value=status_text(value)) for key, value in written.items()])
+    values = status_values(status)
+    assert set(values) == set(written)
+    assert float(values[Key.PAYLOAD]) == 0.1 + 0.2  # repr precision: exactly
+    assert np.array_equal(status_vector(values['start']), written['start'])
+    assert (values[Key.TRANSIENT], values[Key.TRAJECTORY_ID]) == (TRUE, '7')
+    assert status_dict(status) == dict(values, message=Event.PLANNED, level=Level.OK)
 
 
 def test_the_known_shaking_comes_back_tared(robot, plan):

@@ -18,9 +18,9 @@ from delta_balance import load_robot
 from delta_balance.analysis.bags import read_bag
 from delta_balance.analysis.records import WrenchSeries
 from delta_balance.analysis.shaking import measure_moves
-from delta_balance.nodes import support
 from delta_balance.nodes.monitor_node import MonitorNode
 from delta_balance.planning.paper import summary
+from delta_balance.protocol import status_text
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from helpers import force_plate, START
@@ -100,7 +100,7 @@ def test_the_metrics_of_a_known_shaking_and_the_bag_that_holds_it(
     # delta-balance analyze recomputes the live figures from the bag, to the last digit.
     recomputed = [metrics.figures() for metrics in measure_moves(
         robot, contents.statuses, contents.wrench, contents.joints)]
-    assert [{key: support.status_text(value) for key, value in values.items()
+    assert [{key: status_text(value) for key, value in values.items()
              if value is not None} for values in recomputed] == [
         {key: value for key, value in metrics_of(array).items()
          if key not in ('level', 'message')} for array in rig.metrics]

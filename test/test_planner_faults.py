@@ -18,7 +18,6 @@ from delta_balance import protocol
 from delta_balance.demo.processes import executable, NodeProcesses
 from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.nodes import support
-from delta_balance.nodes.cell_controller import status_values
 from delta_balance.nodes.support import with_default_namespace
 from delta_balance.planning.paper import PAPER_MOVE
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -56,10 +55,10 @@ class Probe(Node):
                                              support.LATCHED)
         self.planner, self.sim, self.trajectories = [], [], []
         self.create_subscription(DiagnosticArray, protocol.PLANNER_STATUS, lambda message:
-                                 self.planner.extend(map(status_values, message.status)),
+                                 self.planner.extend(map(protocol.status_dict, message.status)),
                                  support.RELIABLE)
         self.create_subscription(DiagnosticArray, protocol.SIM_STATUS, lambda message:
-                                 self.sim.extend(map(status_values, message.status)),
+                                 self.sim.extend(map(protocol.status_dict, message.status)),
                                  support.RELIABLE)
         self.create_subscription(JointTrajectory, protocol.JOINT_TRAJECTORY,
                                  self.trajectories.append, support.RELIABLE)
@@ -141,10 +140,6 @@ def cell(ros_env, tmp_path):
         nodes.stop_all()
 
 
-def values_of(text):
-    return np.array([float(part) for part in text.split(',')])
-
-
 def test_after_a_sim_restart_the_planner_plans_from_the_new_state(cell):
     nodes, probe = cell
     assert probe.plan(PAPER_MOVE.goal)['level'] == DiagnosticStatus.OK
@@ -159,7 +154,7 @@ def test_after_a_sim_restart_the_planner_plans_from_the_new_state(cell):
     assert 'no current joint state' in stale['message']
     nodes.start('sim_node')  # the new sim starts at home
     planned = probe.plan(PAPER_MOVE.goal)
-    start = values_of(planned['start'])
+    start = protocol.status_vector(planned['start'])
     np.testing.assert_allclose(start, PAPER_MOVE.start, atol=1e-3)  # the servo's rest error
     assert np.linalg.norm(start - PAPER_MOVE.goal) > 0.3  # not where the old sim stopped
     probe.spin_until(lambda: len(probe.trajectories) > trajectories, 'the trajectory')
@@ -191,7 +186,7 @@ def test_a_restarted_planner_plans_with_the_latched_payload(cell):
         planned = probe.plan(goal)
         assert planned['payload'] == '4.0'
         assert float(planned['predicted_peak_force']) == plan_move(
-            robot, values_of(planned['start']), goal, PAPER_MOVE.duration,
+            robot, protocol.status_vector(planned['start']), goal, PAPER_MOVE.duration,
             4.0).peak_shaking_force
         probe.finish(restart + 2)
 

@@ -147,8 +147,7 @@ class Cell(Node):
         if status.level == DiagnosticStatus.OK:  # its trajectory, answered unless told not to
             self.last_trajectory(sum(array.status[0].level == DiagnosticStatus.OK
                                      for array in self.statuses))
-        return dict({pair.key: pair.value for pair in status.values}, level=status.level,
-                    message=status.message)
+        return protocol.status_dict(status)
 
     def send_payload(self, mass):
         """Publish a payload; wait until the planner has it."""
@@ -181,10 +180,6 @@ def cell(rclpy_context, robot):
     node.spinner.shutdown()
 
 
-def values_of(text):
-    return np.array([float(part) for part in text.split(',')])
-
-
 def times_of(trajectory):
     return np.array([point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
                      for point in trajectory.points])
@@ -207,7 +202,7 @@ def test_a_goal_becomes_a_trajectory_as_joint_trajectory_controller_takes_it(cel
     assert list(trajectory.points[-1].velocities) == [0.0, 0.0, 0.0]
     end = forward_kinematics(robot, np.array(trajectory.points[-1].positions))
     np.testing.assert_allclose(end, PAPER_MOVE.goal, atol=1e-9)
-    start = values_of(status['start'])  # the joint state's, home to rounding
+    start = protocol.status_vector(status['start'])  # the joint state's, home to rounding
     np.testing.assert_allclose(start, robot.home, atol=1e-12)
     plan = plan_move(robot, start, PAPER_MOVE.goal, PAPER_MOVE.duration)
     np.testing.assert_array_equal([point.positions for point in trajectory.points],
@@ -222,9 +217,9 @@ def test_a_goal_becomes_a_trajectory_as_joint_trajectory_controller_takes_it(cel
     for who, predicted in (('', summary(plan, robot)), ('baseline_', summary(baseline, robot))):
         assert float(status[f'{who}predicted_frame_worst_residual_amplitude']) == \
             predicted['frame_worst_residual_amplitude']
-        assert values_of(status[f'{who}predicted_frame_mode_residual_amplitudes']) == \
-            pytest.approx([mode['residual_amplitude'] for mode in predicted['frame']],
-                          rel=1e-15)
+        residuals = status[f'{who}predicted_frame_mode_residual_amplitudes']
+        assert protocol.status_vector(residuals) == pytest.approx(
+            [mode['residual_amplitude'] for mode in predicted['frame']], rel=1e-15)
 
 
 def test_the_move_starts_from_the_latest_joint_state(cell, robot):
@@ -233,9 +228,9 @@ def test_the_move_starts_from_the_latest_joint_state(cell, robot):
     cell.state = cell.joint_state_at(start)
     for _ in range(20):  # a state sent before the goal may come after it: send again
         status = cell.send_goal(PAPER_MOVE.goal)
-        if not np.allclose(values_of(status['start']), robot.home):
+        if not np.allclose(protocol.status_vector(status['start']), robot.home):
             break
-    np.testing.assert_allclose(values_of(status['start']), start, atol=1e-12)
+    np.testing.assert_allclose(protocol.status_vector(status['start']), start, atol=1e-12)
     trajectory = cell.trajectories[-1]
     np.testing.assert_allclose(trajectory.points[0].positions,
                                inverse_kinematics(robot, start), atol=0.02)
@@ -279,7 +274,7 @@ def test_a_reachable_goal_whose_path_is_not_is_refused(cell, robot):
     planned = assert_refused_then_planned(
         cell, refused, 'joint_2 position -1.6', NEAR_PATH_START)
     assert 'breaks joints.position_min = -1.5' in refused['message']
-    np.testing.assert_allclose(values_of(planned['start']), PATH_START, atol=1e-12)
+    np.testing.assert_allclose(protocol.status_vector(planned['start']), PATH_START, atol=1e-12)
 
 
 def test_a_move_duration_too_short_is_refused_with_the_shortest_that_passes(cell):
@@ -299,7 +294,7 @@ def test_with_a_budget_each_goal_takes_its_shortest_duration_within_it(cell, rob
     cell.start_planner(max_shaking_force=1200.0)
     planned = cell.send_goal(PAPER_MOVE.goal)
     assert planned['message'] == 'planned', planned
-    start = np.array(values_of(planned['start']))
+    start = np.array(protocol.status_vector(planned['start']))
     shift = moving_mass_times_shift(robot, 0.0, start, np.array(PAPER_MOVE.goal))
     assert float(planned['duration']) == pytest.approx(2.0 * math.sqrt(shift / 1200.0),
                                                        rel=1e-9)
@@ -334,7 +329,7 @@ def test_the_latched_payload_is_planned_with(cell, robot):
     measured = float(loaded['predicted_peak_force']) / float(empty['predicted_peak_force'])
     assert measured == pytest.approx(ratio, rel=1e-3)
     assert float(loaded['predicted_peak_force']) == plan_move(
-        robot, values_of(loaded['start']), PAPER_MOVE.goal, PAPER_MOVE.duration,
+        robot, protocol.status_vector(loaded['start']), PAPER_MOVE.goal, PAPER_MOVE.duration,
         4.0).peak_shaking_force
 
 
@@ -348,7 +343,7 @@ def test_a_bad_payload_is_refused_and_the_previous_one_kept(cell, robot, mass):
     cell.send_payload(mass)
     cell.spin_until(lambda: len(cell.statuses) > seen, 'the payload refusal')
     (refusal,) = cell.statuses[seen].status
-    values = {pair.key: pair.value for pair in refusal.values}
+    values = protocol.status_values(refusal)
     assert refusal.level == DiagnosticStatus.ERROR
     assert refusal.message.startswith(f'refused payload: payload {mass!r} kg is outside '
                                       f'[0, {robot.payload_max}] kg (masses.payload_max')
@@ -356,7 +351,7 @@ def test_a_bad_payload_is_refused_and_the_previous_one_kept(cell, robot, mass):
     planned = cell.send_goal(PAPER_MOVE.start)
     assert planned['level'] == DiagnosticStatus.OK and planned['payload'] == '4.0'
     assert float(planned['predicted_peak_force']) == plan_move(
-        robot, values_of(planned['start']), PAPER_MOVE.start, PAPER_MOVE.duration,
+        robot, protocol.status_vector(planned['start']), PAPER_MOVE.start, PAPER_MOVE.duration,
         4.0).peak_shaking_force
     assert len(cell.trajectories) == 2
 
@@ -403,7 +398,7 @@ def test_profile_and_duration_change_while_it_runs(cell, robot):
     assert [result.successful for result in results] == [True, True]
     status = cell.send_goal(PAPER_MOVE.goal)
     assert (status['profile'], status['duration']) == ('platform_quintic', '0.2')
-    plan = plan_move(robot, values_of(status['start']), PAPER_MOVE.goal, 0.2,
+    plan = plan_move(robot, protocol.status_vector(status['start']), PAPER_MOVE.goal, 0.2,
                      profile='platform_quintic')
     assert float(status['predicted_peak_force']) == plan.peak_shaking_force
     assert times_of(cell.last_trajectory(1))[-1] == pytest.approx(0.2, abs=1e-9)
@@ -417,7 +412,7 @@ def test_a_goal_sent_again_is_planned_alike_and_anew_once_a_setting_changed(cell
     results = cell.set_parameters(baseline_profile='com_quintic', sample_rate=500.0)
     assert [result.successful for result in results] == [True, True]
     changed = cell.send_goal(PAPER_MOVE.goal)
-    baseline = plan_move(robot, values_of(changed['start']), PAPER_MOVE.goal,
+    baseline = plan_move(robot, protocol.status_vector(changed['start']), PAPER_MOVE.goal,
                          PAPER_MOVE.duration, profile='com_quintic', rate=500.0)
     assert changed['baseline_profile'] == 'com_quintic'
     assert float(changed['baseline_predicted_peak_force']) == baseline.peak_shaking_force
@@ -486,7 +481,7 @@ def test_cycles_are_stamped_and_chained_by_the_sim_s_clock(cell, robot):
         cell.spin_until(lambda: answer() is not None, 'the answer to the request')
         status = answer()
         assert status.message == 'queued', status.message
-        values = {pair.key: pair.value for pair in status.values}
+        values = protocol.status_values(status)
         return float(values['start_time']), float(values['duration'])
 
     sim_time = time.time() - 10.0

@@ -99,7 +99,7 @@ class Cell:
         """Wait for the planner's ``count``-th status; return (message, values)."""
         self.spin_until(lambda: len(self.statuses) >= count, f'planner status {count}')
         (status,) = self.statuses[count - 1].status
-        return status.message, {pair.key: pair.value for pair in status.values}
+        return status.message, protocol.status_values(status)
 
     def close(self):
         self.executor.shutdown()

@@ -17,7 +17,7 @@ import struct
 
 from delta_balance.analysis.records import JointSeries, Status, WrenchSeries
 from delta_balance.errors import DeltaBalanceError
-from delta_balance.protocol import SHAKING_WRENCH, stamp_seconds
+from delta_balance.protocol import SHAKING_WRENCH, stamp_seconds, status_values
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.errors import ReaderError, WriterError
 from rosbags.typesys import get_typestore, Stores
@@ -227,7 +227,7 @@ def decode_statuses(data, receive_time):
     stamp = stamp_seconds(message.header.stamp)
     return [Status(receive_time=receive_time, stamp=stamp, name=status.name,
                    level=int(status.level), message=status.message,
-                   values={pair.key: pair.value for pair in status.values})
+                   values=status_values(status))
             for status in message.status]
 
 

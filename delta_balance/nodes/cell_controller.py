@@ -25,7 +25,8 @@ from delta_balance.nodes import support
 from delta_balance.nodes.cycle_request import cycle_message
 from delta_balance.planning.pick_place import random_requests, standard_cycle
 from delta_balance.planning.planner import PROFILES
-from delta_balance.protocol import Event, Key, stamp_seconds, TRUE
+from delta_balance.protocol import (Event, Key, stamp_seconds, status_dict, status_values,
+                                    TRUE)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -325,7 +326,7 @@ class CellController(Node):
         def find():
             for array in self.statuses[topic][seen[topic]:]:
                 for status in array.status:
-                    values = status_values(status)
+                    values = status_dict(status)
                     if wanted(values):
                         return values
             return None
@@ -364,7 +365,7 @@ class CycleLog:
         for topic, received in self._statuses.items():
             for array in received[self._read[topic]:]:
                 for status in array.status:
-                    self._take(topic, status_values(status), stamp_seconds(array.header.stamp))
+                    self._take(topic, status_dict(status), stamp_seconds(array.header.stamp))
             self._read[topic] = len(received)
         return True
 
@@ -390,13 +391,6 @@ class CycleLog:
             self.object_changes.append((stamp, float(values[Key.OBJECT_MASS])))
         elif topic == protocol.MONITOR_METRICS:
             self.metrics[values[Key.TRAJECTORY_ID]] = values
-
-
-def status_values(status):
-    """Return a DiagnosticStatus as a dict: its key/values, ``message`` and ``level``."""
-    values = {pair.key: pair.value for pair in status.values}
-    values.update(message=status.message, level=status.level)
-    return values
 
 
 def main(argv=None):

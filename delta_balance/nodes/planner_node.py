@@ -257,7 +257,7 @@ class PlannerNode(Node):
     def _follow_sim(self, message):
         """Free the next goal when the sim answers the move sent: done, or rejected."""
         for status in message.status:
-            values = {pair.key: pair.value for pair in status.values}
+            values = protocol.status_values(status)
             trajectory_id = values.get(Key.TRAJECTORY_ID)
             if status.message == Event.ACCEPTED and self._in_flight == '':
                 self._in_flight = trajectory_id

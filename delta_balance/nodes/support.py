@@ -11,9 +11,8 @@ import threading
 import time
 
 from builtin_interfaces.msg import Duration, Time
-from delta_balance.protocol import FALSE, NAMESPACE, TRUE
+from delta_balance.protocol import NAMESPACE, status_text
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-import numpy as np
 from rclpy.callback_groups import CallbackGroup
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile,
                        ReliabilityPolicy)
@@ -64,22 +63,6 @@ def take_all(subscription):
     while (taken := subscription.handle.take_message(subscription.msg_type,
                                                      subscription.raw)) is not None:
         yield taken
-
-
-def status_text(value):
-    """
-    Write a KeyValue value the way every status of the suite does.
-
-    Floats with repr precision (they read back exactly), vectors as "x,y,z", booleans as
-    true/false, anything else as ``str`` gives it.
-    """
-    if isinstance(value, (bool, np.bool_)):
-        return TRUE if value else FALSE
-    if isinstance(value, (float, np.floating)):
-        return repr(float(value))
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return ','.join(status_text(float(item)) for item in value)
-    return str(value)
 
 
 def status_array(stamp, name, level, message, values):
