@@ -9,11 +9,11 @@ from delta_balance.cli import main
 from delta_balance.model.description import (default_robot_path, load_robot, robot_from_dict,
                                              RobotDescriptionError)
 from delta_balance.model.frame import Frame, frame_from_dict, FrameMode, highest_frequency
-from delta_balance.model.frame_response import (band_count, frame_figures, frame_reaction,
-                                                free_vibration_peak, modal_response,
-                                                oscillator_response,
+from delta_balance.model.frame_response import (band_count, band_frequencies, frame_figures,
+                                                frame_reaction, free_vibration_peak,
+                                                modal_response, oscillator_response,
                                                 residual_amplitude, residual_spectrum,
-                                                settling_time)
+                                                residual_weights, settling_time)
 from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import PAPER_MOVE, summary
 from delta_balance.planning.time_laws import TIME_LAWS
@@ -143,13 +143,20 @@ def test_a_missing_frame_key_is_refused(paper_data):
 
 
 def test_the_band_spans_f_plus_minus_u_and_holds_f(robot):
-    frame, mode = robot.frame, robot.frame.modes[2]
-    count = band_count(frame, mode, PAPER_MOVE.duration)
-    band = frame.band(mode, count)
-    assert count % 2 == 1 and band[count // 2] == pytest.approx(60.0)
-    assert (band[0], band[-1]) == pytest.approx((54.0, 66.0))
-    assert np.diff(band).max() <= 0.09 / PAPER_MOVE.duration
-    assert frame.band(mode, 1) == pytest.approx([60.0])
+    frequency, uncertainty = robot.frame.modes[2].frequency, robot.frame.frequency_uncertainty
+    count = band_count(frequency, uncertainty, PAPER_MOVE.duration)
+    frequencies = band_frequencies(frequency, uncertainty, count)
+    assert count % 2 == 1 and frequencies[count // 2] == pytest.approx(60.0)
+    assert (frequencies[0], frequencies[-1]) == pytest.approx((54.0, 66.0))
+    assert np.diff(frequencies).max() <= 0.09 / PAPER_MOVE.duration
+    assert band_frequencies(frequency, uncertainty, 1) == pytest.approx([60.0])
+    # an LP's band: ``density`` frequencies per 1 / T of band width, the ends included
+    for density in (1.0, 3.0):
+        lp = band_frequencies(frequency, uncertainty,
+                              band_count(frequency, uncertainty, PAPER_MOVE.duration, density))
+        assert (lp[0], lp[-1]) == pytest.approx((54.0, 66.0))
+        assert np.diff(lp).max() <= 1.0 / (density * PAPER_MOVE.duration)
+        assert np.diff(lp).max() > 1.0 / (density * PAPER_MOVE.duration) / 2
 
 
 # The response against independent routes
@@ -202,6 +209,20 @@ def test_a_long_heavily_damped_series_matches_lsim_across_blocks():
     assert np.abs(v[:, 0] - states[:, 1]).max() <= 1e-9 * np.abs(states[:, 1]).max()
     end = residual_spectrum(t, load[:, None], np.array([omega]), np.array([damping]))
     assert end == pytest.approx(residual_amplitude(x[-1], v[-1], omega, damping), rel=1e-9)
+
+
+def test_the_residual_weights_give_the_end_state_of_uneven_stamps_as_solve_ivp_does():
+    rng = np.random.default_rng(11)
+    t = np.sort(np.concatenate(([0.0, 0.2], rng.uniform(0.0, 0.2, 30))))
+    load = rng.normal(scale=5.0, size=len(t))  # m/s^2, linear between the stamps
+    omega, damping = 2 * math.pi * np.array([12.0, 31.0]), np.array([0.05, 0.4])
+    residuals = residual_weights(t, omega, damping) @ load
+    for residual, w, zeta in zip(residuals, omega, damping):
+        x, v = piecewise_solve_ivp(t, load, w, zeta)[-1]
+        damped = w * math.sqrt(1 - zeta ** 2)
+        assert residual == pytest.approx(complex((v + zeta * w * x) / damped, x), rel=1e-9)
+    spectrum = residual_spectrum(t, np.repeat(load[:, None], 2, axis=1), omega, damping)
+    assert np.abs(residuals) == pytest.approx(spectrum, rel=1e-12)
 
 
 def test_more_stamps_on_the_same_linear_pieces_change_nothing():
@@ -310,7 +331,7 @@ def test_the_worst_residual_over_the_band_is_found_within_one_percent(robot, pla
     for plan in plans.values():
         figures = frame_figures(frame, plan.t, plan.shaking_force)
         for mode, entry in zip(frame.modes, figures['frame']):
-            dense = frame.band(mode, 2001)
+            dense = band_frequencies(mode.frequency, frame.frequency_uncertainty, 2001)
             load = plan.shaking_force @ mode.direction / mode.modal_mass
             truth = residual_spectrum(plan.t, np.repeat(load[:, None], len(dense), axis=1),
                                       2 * math.pi * dense, np.full(len(dense), mode.damping))

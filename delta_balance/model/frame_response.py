@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-BAND_SPACING = 0.09  # band frequencies are spaced by at most BAND_SPACING / duration, Hz
+BAND_SPACING = 0.09  # the exact check's band frequencies are at most BAND_SPACING / T Hz apart
 _EVEN_STEPS = 1e-12  # relative spread of the sample steps below which they are one step
 _MAX_GROWTH = 500.0  # largest zeta w (t - t_b) inside one block of the cumulative sum
 _BOTH_SIGNS = np.array([1.0, -1.0])[:, None, None]
@@ -147,10 +147,10 @@ def frame_reaction_basis(frame, t, forces, riding_mass, midpoints=False):
     lam = _eigenvalue(column_omega, column_damping)
     q = _propagate(t, *_hold_steps(t, loads, lam), -lam.real)
     if midpoints:
-        half_steps, half_decay = _hold(0.5 * np.diff(t), loads[:-1],
-                                       0.5 * (loads[:-1] + loads[1:]), lam)
+        rising, holding, half_decay, which = _hold_factors(0.5 * (t[1:] - t[:-1]), lam)
         _, q, loads, forces = with_midpoints(t, q, loads, forces)
-        q[1::2] = half_decay * q[:-1:2] + half_steps
+        q[1::2] = (half_decay[which] * q[:-1:2] + loads[1::2] * rising[which]
+                   + loads[:-1:2] * holding[which])
         shape = (len(q),) + shape[1:]
     displacements, velocities = _states(q, lam)
     accelerations = (loads - 2.0 * column_damping * column_omega * velocities
@@ -185,6 +185,25 @@ def residual_spectrum(t, load, omega, damping):
     """
     lam = _eigenvalue(omega, damping)
     return np.abs(_end_state(*_hold_steps(t, load, lam))) / lam.imag  # A = |q| / w_d
+
+
+def residual_weights(t, omega, damping):
+    """
+    Complex weights W (F, N) of a mode's residual: z = W @ g, |z| its free amplitude after t[-1].
+
+    A load g (N,) m/s^2 at the times ``t`` (N,), linear in between, drives each of F modes
+    (``omega`` (F,), ``damping`` (F,) or one for all) from rest at t[0]; z = q / w_d =
+    (x' + zeta w x) / w_d + i x at t[-1] is the end state of :func:`oscillator_response` as
+    a linear map of the samples: an LP's rows.
+    """
+    t = np.asarray(t, dtype=float)
+    lam = _eigenvalue(np.asarray(omega, dtype=float), damping)
+    rising, holding, decay, which = _hold_factors(t[1:] - t[:-1], lam)
+    carry = _carry(decay[which])
+    weights = np.zeros((len(t), len(lam)), dtype=complex)
+    weights[:-1] = holding[which] * carry
+    weights[1:] += rising[which] * carry
+    return weights.T / lam.imag[:, None]
 
 
 def residual_amplitude(displacement, velocity, omega, damping):
@@ -231,18 +250,29 @@ def settling_time(amplitude, omega, damping, tolerance):
     return np.where(np.less_equal(amplitude, tolerance), 0.0, time)
 
 
-def band_count(frame, mode, duration):
+def band_count(frequency, uncertainty, duration, density=None):
     """
-    Return how many frequencies (odd, so that f is one of them) sample the band of ``mode``.
+    Return how many frequencies sample the band f (1 -+ u) of a force lasting ``duration`` T.
 
-    They are spaced by at most BAND_SPACING / duration.  The residual is the magnitude of a
-    transform of a force lasting ``duration`` T, a function of frequency of exponential type
-    pi T: by Bernstein's inequality it keeps cos(pi T df) of its largest value df away from
-    it (exactly so undamped), so a maximum half a spacing from the nearest sample is missed
-    by at most 1 - cos(0.045 pi) = 1 %.
+    An LP's rows take ``density`` per 1 / T of band width.  The exact check (no density)
+    takes an odd count, so that f is one of them, spaced by at most BAND_SPACING / T: the
+    residual is the magnitude of a transform of the force, a function of frequency of
+    exponential type pi T; by Bernstein's inequality it keeps cos(pi T df) of its largest
+    value df away from it (exactly so undamped), so a maximum half a spacing from the nearest
+    sample is missed by at most 1 - cos(0.045 pi) = 1 %.
     """
-    spread = frame.frequency_uncertainty * mode.frequency
-    return 2 * math.ceil(spread * duration / BAND_SPACING) + 1
+    if density is None:
+        return 2 * math.ceil(uncertainty * frequency * duration / BAND_SPACING) + 1
+    return 1 + math.ceil(density * 2.0 * uncertainty * frequency * duration)
+
+
+def band_frequencies(frequency, uncertainty, count):
+    """Return ``count`` frequencies (Hz) evenly spaced over f (1 -+ u), f itself for count 1."""
+    if count == 1:
+        return np.array([float(frequency)])
+    unit = np.arange(count) * (2.0 / (count - 1)) - 1.0  # np.linspace(-1, 1) without its
+    unit[-1] = 1.0  # overhead, to the last bit
+    return frequency * (1.0 + uncertainty * unit)
 
 
 def frame_figures(frame, t, force):
@@ -258,7 +288,10 @@ def frame_figures(frame, t, force):
     """
     t, force = _series(t, force)
     omega, damping, mass, directions = _mode_arrays(frame)
-    bands = [frame.band(mode, band_count(frame, mode, t[-1] - t[0])) for mode in frame.modes]
+    uncertainty = frame.frequency_uncertainty
+    bands = [band_frequencies(mode.frequency, uncertainty,
+                              band_count(mode.frequency, uncertainty, t[-1] - t[0]))
+             for mode in frame.modes]
     sizes = np.array([len(band) for band in bands])
     first = np.cumsum(sizes) - sizes
     nominal = first + sizes // 2  # f itself, the middle of its odd band
@@ -300,11 +333,19 @@ def _eigenvalue(omega, damping):
 
 def _hold_steps(t, load, lam):
     """Return the FOH steps w_k and the factors e^(lambda h_k) of every interval, (N - 1, F)."""
-    return _hold(t[1:] - t[:-1], load[:-1], load[1:], lam)
+    rising, holding, decay, which = _hold_factors(t[1:] - t[:-1], lam)
+    load = load.astype(complex)  # one cast, not one per product
+    steps = load[1:] * rising[which] + load[:-1] * holding[which]
+    return steps, decay[which] if len(which) > 1 else np.broadcast_to(decay, steps.shape)
 
 
-def _hold(step, start, end, lam):
-    """Return the FOH steps and factors of intervals ``step`` (M,), load from start to end."""
+def _hold_factors(step, lam):
+    """
+    Return the FOH factors of each distinct step h (G, F) and the group of each ``step`` (M,).
+
+    The factors are h (phi_1 - phi_2), h phi_2 and e^(lambda h): over an interval of step h,
+    w_k = g_(k+1) h (phi_1 - phi_2) + g_k h phi_2.
+    """
     # a few distinct steps (a plan's, or plans joined): each one's phi once
     distinct, which = np.unique(np.round(step / step.max(), 12), return_inverse=True)
     if distinct[-1] - distinct[0] <= _EVEN_STEPS:
@@ -313,10 +354,7 @@ def _hold(step, start, end, lam):
     z = lam * step
     expm1 = np.expm1(z)
     phi2 = (z * expm1 + z - expm1) / z ** 2
-    steps = (end.astype(complex) * (step * (expm1 / z - phi2))[which]
-             + start.astype(complex) * (step * phi2)[which])
-    return steps, (expm1 + 1.0)[which] if len(step) > 1 else np.broadcast_to(
-        expm1 + 1.0, steps.shape)
+    return step * (expm1 / z - phi2), step * phi2, expm1 + 1.0, which
 
 
 def _propagate(t, steps, decay, decay_rate):
@@ -340,9 +378,14 @@ def _propagate(t, steps, decay, decay_rate):
 
 def _end_state(steps, decay):
     """Return q at t[-1], sum_k w_k e^(lambda (t[-1] - t_{k+1})), (F,): every factor decays."""
-    carry = np.ones(steps.shape, dtype=complex)
+    return (steps * _carry(decay)).sum(axis=0)
+
+
+def _carry(decay):
+    """Return e^(lambda (t[-1] - t_{k+1})) of every interval k, (N - 1, F), from its e^z."""
+    carry = np.ones(decay.shape, dtype=complex)
     np.cumprod(decay[:0:-1], axis=0, out=carry[-2::-1])
-    return (steps * carry).sum(axis=0)
+    return carry
 
 
 def _states(q, lam):

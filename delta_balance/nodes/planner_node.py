@@ -145,7 +145,7 @@ class PlannerNode(Node):
     def _follow_sim(self, message):
         """Free the next goal when the sim answers the move sent: done, or rejected."""
         for status in message.status:
-            values = {pair.key: pair.value for pair in status.values}
+            values = protocol.status_values(status)
             aborted = self._chain.follow_sim(status.message, values.get(Key.TRAJECTORY_ID),
                                              values.get(Key.REASON, ''))
             if aborted is not None:
