@@ -28,6 +28,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+import numpy as np
 import pytest
 import rclpy
 from rclpy.serialization import deserialize_message, serialize_message
@@ -94,9 +95,13 @@ def test_every_message_of_a_demo_bag_reads_with_rosbags_and_mcap_alike(ros_env, 
                     bytes(rawdata), rclpy_class), connection.topic
             recorded.setdefault(connection.topic, []).append(bytes(rawdata))
             decoded.setdefault(connection.topic, []).append(message)
-    # the client's requests too: the three goals and the cycle request it sent
-    assert [len(recorded.get(f'{protocol.NAMESPACE}/{name}', ()))
-            for name in (protocol.GOAL, protocol.CYCLE)] == [3, 1]
+    # the client's requests too: each goal in turn (sent again while the planner refused it
+    # as not ready yet) and the cycle request
+    goals = [(message.point.x, message.point.y, message.point.z)
+             for message in decoded[f'{protocol.NAMESPACE}/{protocol.GOAL}']]
+    turns = [goal for index, goal in enumerate(goals) if goals[index - 1:index] != [goal]]
+    np.testing.assert_allclose(turns, [move.goal for move in paper_scenario()[:3]], atol=1e-12)
+    assert decoded[f'{protocol.NAMESPACE}/{protocol.CYCLE}']
     for topic, messages in published.items():
         message_type = PLANNER_TOPICS[topic.removeprefix(f'{protocol.NAMESPACE}/')]
         assert messages, topic
