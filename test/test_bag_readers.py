@@ -130,16 +130,19 @@ def spin_until(executor, condition, what, deadline):
         executor.spin_once(timeout_sec=0.02)
 
 
-def planned_goals(executor, client, goals, statuses, targets, deadline):
+def planned_goals(executor, client, goals, statuses, targets, deadline, heard=()):
     """
     Send each target until it is planned (a transient refusal is sent again).
 
-    The first as soon as the planner's goal reader has matched the client's writer.
+    The first as soon as the planner's goal reader has matched the client's writer and each
+    of the client's readers ``heard`` has matched a writer (a volatile reader hears only
+    what is published after it matched).
     """
     spin_until(executor, lambda: any(
         info.node_name == 'planner_node'
         for info in client.get_subscriptions_info_by_topic(goals.topic_name))
-        and goals.get_subscription_count() >= client.count_subscribers(goals.topic_name),
+        and goals.get_subscription_count() >= client.count_subscribers(goals.topic_name)
+        and all(reader.get_publisher_count() > 0 for reader in heard),
         'the planner to take goals', deadline)
     for target in targets:
         while True:
@@ -175,8 +178,9 @@ def test_a_bag_holds_every_trajectory_and_status_of_a_client_that_starts_with_th
                                    trajectories.append, support.HISTORY)
         client.create_subscription(DiagnosticArray, protocol.MONITOR_STATUS, monitor.append,
                                    support.LATCHED)
-        client.create_subscription(DiagnosticArray, protocol.SIM_STATUS, sim.append,
-                                   support.RELIABLE)
+        # volatile, as the sim writes it: the moves are done once it matched
+        sim_status = client.create_subscription(DiagnosticArray, protocol.SIM_STATUS,
+                                                sim.append, support.RELIABLE)
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(client)
         for name in NODES:
@@ -184,7 +188,7 @@ def test_a_bag_holds_every_trajectory_and_status_of_a_client_that_starts_with_th
                         else [])
         deadline = time.monotonic() + CLIENT_TIMEOUT
         planned_goals(executor, client, goals, statuses, (PAPER_MOVE.goal, PAPER_MOVE.start),
-                      deadline)
+                      deadline, heard=(sim_status,))
         # then the nodes are stopped once the second move is done (the planner's last
         # messages had that long to reach the monitor) and the monitor hears the planner
         spin_until(executor, lambda: any(
