@@ -170,6 +170,9 @@ def test_a_restarted_planner_plans_with_the_latched_payload(cell):
     nodes, probe = cell
     robot = load_robot()
     probe.payload.publish(Float64(data=4.0))  # once
+    # received by the planner and the sim before the goal goes (two topics: no order)
+    probe.spin_until(lambda: probe.payload.get_subscription_count() == 2, 'both readers')
+    assert probe.payload.wait_for_all_acked(Duration(seconds=TIMEOUT))
     first = probe.plan(PAPER_MOVE.goal)
     assert first['payload'] == '4.0'
     probe.finish(1)
