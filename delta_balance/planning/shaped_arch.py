@@ -203,10 +203,9 @@ class _ArchProblem:
                                        / mode.modal_mass)[:, None] * interpolation)
                      for mode, band in zip(self.frame.modes, bands)]
         # the force rows' points: the samples and the midpoints, each in its sample's segment
-        ahead = np.where(segment[1:] == segment[:-1], tau[1:], 1.0)
-        _, points_tau, points_segment = with_midpoints(t, tau, segment)
-        points_tau[1::2], points_segment[1::2] = 0.5 * (tau[:-1] + ahead), segment[:-1]
-        return _Model(points_segment.astype(int), points_tau, reaction, free, bands, residuals,
+        points_tau = np.repeat(tau, 2)[:-1]
+        points_tau[1::2] = 0.5 * (tau[:-1] + np.where(segment[1:] == segment[:-1], tau[1:], 1.0))
+        return _Model(np.repeat(segment, 2)[:-1], points_tau, reaction, free, bands, residuals,
                       [len(grid) for grid in checked])
 
     def solve(self, durations):
