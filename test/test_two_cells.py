@@ -12,11 +12,14 @@ import re
 import subprocess
 import sys
 
+from delta_balance import protocol
 from delta_balance.analysis.bags import read_bag
 from delta_balance.demo.processes import NodeProcesses, NODES
 from delta_balance.demo.scenario import CellMove, paper_scenario
+from delta_balance.nodes import support
 from delta_balance.nodes.cell_controller import CellController
 from delta_balance.planning.paper import BALANCED, PAPER_MOVE
+from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 import rclpy
 from rosbags.rosbag2 import Reader
@@ -54,6 +57,9 @@ def test_a_goal_to_one_cell_moves_only_that_cell_and_each_monitor_records_its_ow
         two_cells, tmp_path):
     cell_a = controller_in('cell_a', two_cells)
     other = cell_a.create_subscription(JointState, '/cell_b/joint_states', lambda _: None, 10)
+    monitor_b = []
+    cell_a.create_subscription(DiagnosticArray, f'/cell_b/{protocol.MONITOR_STATUS}',
+                               monitor_b.append, support.LATCHED)
     try:
         home = paper_scenario()[0]
         move = CellMove(BALANCED, 0.0, PAPER_MOVE.goal, PAPER_MOVE.duration, 'out')
@@ -62,6 +68,10 @@ def test_a_goal_to_one_cell_moves_only_that_cell_and_each_monitor_records_its_ow
                                                        rel=0.01)
         # cell_b's sim is up, on its own topics
         cell_a.spin_until(lambda: other.get_publisher_count() == 1, "cell_b's joint states", 30)
+        # and cell_b's monitor records them (on a cold start it comes up last)
+        cell_a.spin_until(lambda: monitor_b and protocol.status_values(
+            monitor_b[-1].status[0]).get(protocol.Key.MEASURING) == protocol.TRUE,
+            "cell_b's monitor to measure", 60)
         statuses = cell_a.statuses['sim/status']
         assert statuses and all(array.status[0].name == 'delta_balance/sim'
                                 for array in statuses)
