@@ -22,9 +22,11 @@ time does not carry from one machine to the next; the ratio does.
 import argparse
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 from delta_balance import plan_move, protocol
@@ -39,7 +41,8 @@ from delta_balance.planning.paper import BALANCED, PAPER_MOVE, SHAPED
 from geometry_msgs.msg import PointStamped
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 GOALS = 50
@@ -63,8 +66,16 @@ def stamp_ns(stamp):
 
 
 def relay(points):
-    """Answer each PointStamped with a pre-built JointTrajectory of ``points`` points."""
-    rclpy.init()
+    """
+    Answer each PointStamped with a pre-built JointTrajectory of ``points`` points.
+
+    It stops on SIGINT or SIGTERM as the suite's nodes do (support.run_node): with rclpy's
+    own handlers, a SIGTERM now and then left it spinning and the benchmark waiting.
+    """
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('relay')
     trajectory = JointTrajectory(joint_names=['joint_1', 'joint_2', 'joint_3'], points=[
         JointTrajectoryPoint(positions=[0.0] * 3, velocities=[0.0] * 3,
@@ -74,10 +85,12 @@ def relay(points):
     publisher = node.create_publisher(JointTrajectory, RELAY_TRAJECTORY, support.HISTORY)
     node.create_subscription(PointStamped, RELAY_GOAL,
                              lambda _: publisher.publish(trajectory), support.RELIABLE)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=support.SHUTDOWN_POLL)
+    node.destroy_node()
+    rclpy.try_shutdown()
 
 
 class RelayClient:
@@ -194,7 +207,9 @@ def report(profile, goals, planned, trajectories, results, wall, contents, relay
           f'(goal: <= {RATIO_GOAL}); medians: '
           f'{np.median(latencies[2:]) / np.median(relayed):.2f}')
     print(f'  of which goal -> planner status stamped (both plans made or cached), ms: '
-          f'{percentiles(planned - goals, 1e-6)}')
+          f'{percentiles(planned - goals, 1e-6)}; status stamped -> trajectory received '
+          f'(status built and published, trajectory published and delivered), ms: '
+          f'{percentiles((trajectories - planned)[2:], 1e-6)}')
     print(f'  goal -> trajectory of the first out and back (planned, not from the cache), ms: '
           f'{", ".join(f"{latency:.2f}" for latency in latencies[:2])}')
     wrench = contents.wrench

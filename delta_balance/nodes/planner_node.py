@@ -110,11 +110,10 @@ class PlannerNode(Node):
         self._joint_states = self.create_subscription(
             JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST,
             callback_group=support.ReadOnDemand())  # the latest, read when a goal comes
-        # Read when a goal or a request comes too: every answer of the sim received before it
-        # counts, kept 100 deep (STREAM's depth): a pick and place makes a dozen.
+        # Followed as they come, so that a goal finds them read; and read when a goal or a
+        # request comes too, since every answer of the sim received before it counts.
         self._sim_statuses = self.create_subscription(
-            DiagnosticArray, protocol.SIM_STATUS, lambda _: None, support.STREAM,
-            callback_group=support.ReadOnDemand())
+            DiagnosticArray, protocol.SIM_STATUS, self._follow_sim, support.STREAM)
         budget = self._parameter('max_shaking_force')
         self.get_logger().info(
             f'{self.robot.name}: planning {self._parameter("profile")} moves '
