@@ -9,6 +9,9 @@ Benchmark: planning pick and places, paper robot, default frame, 1 kHz, 1,000 N.
    budget), on the first BASELINE_REQUESTS of them: it takes seconds each.
 2. The standard cycle (25 mm up, 305 mm across, 25 mm down, 2 kg object): the median time
    of REPEATS plans of each row, and its cycles/min.
+3. com_shaped's standard cycle at finer LP resolutions (more knots, a tighter duration
+   search, the servo margin dropped), and a new pick and place's planning time at each:
+   how close the default's cycles/min is to what this formulation can reach, at what cost.
 
 Times are wall-clock on this machine; compare them within one run.
 """
@@ -16,8 +19,10 @@ Times are wall-clock on this machine; compare them within one run.
 import statistics
 import sys
 import time
+from unittest import mock
 
 from delta_balance import load_robot
+from delta_balance.planning import shaped_arch
 from delta_balance.planning.pick_place import (BUDGET, LIFT, OBJECT_MASS, plan_cycle,
                                                plan_pick_place, random_requests, ROWS,
                                                standard_cycle)
@@ -27,6 +32,14 @@ NEW_REQUESTS = 50
 BASELINE_REQUESTS = 5
 SEED = 16
 REPEATS = 5
+RESOLUTION_REQUESTS = 10
+RESOLUTIONS = (  # shaped_arch's settings, the default first
+    {'ARCH_KNOTS': shaped_arch.ARCH_KNOTS, 'MIN_SEGMENT_KNOTS': shaped_arch.MIN_SEGMENT_KNOTS},
+    {'MIN_SEGMENT_KNOTS': 12},
+    {'ARCH_KNOTS': 48, 'MIN_SEGMENT_KNOTS': 16},
+    {'ARCH_KNOTS': 64, 'MIN_SEGMENT_KNOTS': 16, 'SCALE_TOLERANCE': 5e-4},
+    {'ARCH_KNOTS': 64, 'MIN_SEGMENT_KNOTS': 16, 'SCALE_TOLERANCE': 5e-4, 'SERVO_MARGIN': 0.0},
+)
 
 
 def plan_new_requests(robot, row, requests):
@@ -71,6 +84,15 @@ def main():
             times.append(time.perf_counter() - start)
         print(f'  {row:20s} {statistics.median(times) * 1e3:8.1f} ms   '
               f'{cycle.cycles_per_minute:6.1f} cycles/min')
+    print(f'\ncom_shaped at finer resolutions: the standard cycle, and a new pick and place '
+          f'(median over the first {RESOLUTION_REQUESTS} requests):')
+    for settings in RESOLUTIONS:
+        with mock.patch.multiple(shaped_arch, **settings):
+            cycle = plan_cycle(robot, pick, place, LIFT, OBJECT_MASS, BUDGET, 'com_shaped')
+            new, _ = plan_new_requests(robot, 'com_shaped', requests[:RESOLUTION_REQUESTS])
+        name = ', '.join(f'{key}={value:g}' for key, value in settings.items())
+        print(f'  {name:75s} {cycle.cycles_per_minute:6.2f} cycles/min, on the frame '
+              f'{cycle.frame_force:6.1f} N, new pick and place {np.median(new) * 1e3:6.1f} ms')
 
 
 if __name__ == '__main__':
