@@ -47,8 +47,8 @@ def add_arguments(parser):
                         help="plan as on a rigid mount: the description's frame left out (no "
                              'settling, the budget on the rigid-base force only)')
     parser.add_argument('--clearance', type=float, default=CLEARANCE, metavar='M',
-                        help='how far the blended arch may stray from the gate path, m '
-                             f'(default {CLEARANCE:g})')
+                        help='how far the blended arch may stray from the gate path, and '
+                             f"com_arch's columns' radius, m (default {CLEARANCE:g})")
     parser.add_argument('--robot', metavar='FILE', help='robot description YAML '
                         '(default: the built-in paper robot)')
     parser.add_argument('--rate', type=positive_float, default=1000.0, metavar='HZ',

@@ -20,6 +20,7 @@ import math
 from delta_balance.model.description import check_payload, RobotDescriptionError
 from delta_balance.model.frame_response import frame_figures, modal_response, peak_frame_reaction
 from delta_balance.planning.arch import CornerPath, make_arch
+from delta_balance.planning.com_arch import com_arch
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.move import plan_move
 from delta_balance.planning.planner import join_plans
@@ -31,7 +32,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 DWELL = 0.05  # s the gripper needs to close or open
-CLEARANCE = 0.005  # m the blended arch may stray from the gate path
+CLEARANCE = 0.005  # m the blended arch may stray from the gate path; com_arch's columns
 JERK = 2000.0  # m/s^3, the jerk limit of the jerk-limited Ruckig row
 BUDGET_TOLERANCE = 1e-4  # relative: how close to the budget the frame's force is planned
 LOAD_STEP = 1e-6  # s over which the force on the frame falls to 0 after a move, rises before
@@ -63,13 +64,17 @@ def _shaped_arch(robot, arch, payload, force, rate, clearance, ringing=None):
     return shaped_arch(robot, arch.segments, payload, force, rate, ringing)
 
 
+def _com_arch(robot, arch, payload, force, rate, clearance, ringing=None):
+    return com_arch(robot, arch, payload, force, clearance, rate, ringing)
+
+
 def _blended(robot, arch, payload, force, rate, clearance):
     return (time_optimal_plan(robot, CornerPath(arch.corners, clearance), payload, force, rate),)
 
 
 # Rows that plan to the budget on the frame themselves (the others to a rigid-base budget,
 # searched so that the frame's force is within the budget: within_frame_budget).
-FRAME_ROWS = frozenset({'com_shaped'})
+FRAME_ROWS = frozenset({'com_shaped', 'com_arch'})
 # Every row that a cycle can be planned with, in the order of the tables.
 ROWS = {
     'platform_quintic': _segments('platform_quintic'),
@@ -80,6 +85,7 @@ ROWS = {
     'com_shaped_segments': _segments('com_shaped'),
     'com_shaped': _shaped_arch,
     'blended': _blended,
+    'com_arch': _com_arch,
     **SHAPED_ROWS,
 }
 ROW_NOTES = {
@@ -91,6 +97,7 @@ ROW_NOTES = {
     'com_shaped_segments': 'CoM straight, frame-shaped law per segment, rigid-base budget',
     'com_shaped': 'CoM straight in segments, the arch shaped as one LP, budget on the frame',
     'blended': 'one smooth platform path, toppra least time',
+    'com_arch': 'CoM free in the gate corridor, the arch as one LP in 3-D, budget on the frame',
     **SHAPED_ROW_NOTES,
 }
 

@@ -283,32 +283,40 @@ def _straight_platform(robot, start, goal, duration, sigma, sigma_rate, sigma_ac
 
 def _straight_com(robot, masses, start, goal, duration, sigma, sigma_rate, sigma_accel):
     """
-    Solve S(P) = S(t) for P at every sample by one vectorised Newton iteration.
+    Move the CoM on its straight line from S(start) to S(goal) under the law sigma.
 
-    It starts from the platform's straight line under the same law (S is nearly affine in
-    P); velocities and accelerations follow from the chain rule, P' = G^-1 S' and
-    P'' = G^-1 (S'' - bias) with G = dS/dP (``com_per_platform``).
+    The platform's straight line under the same law is the first guess (S is nearly affine
+    in P) of :func:`follow_com`.
     """
-    position = start + sigma[:, None] * (goal - start)
-    target = None
+    ends = centre_of_mass(robot, np.array([start, goal]), masses)
+    displacement = ends[1] - ends[0]
+    return follow_com(robot, masses, start + sigma[:, None] * (goal - start),
+                      ends[0] + sigma[:, None] * displacement,
+                      (sigma_rate / duration)[:, None] * displacement,
+                      (sigma_accel / duration ** 2)[:, None] * displacement)
+
+
+def follow_com(robot, masses, guess, com, com_velocity, com_accel):
+    """
+    Return the LinkMotion and LegGeometry of the platform that puts the CoM on ``com`` (N, 3).
+
+    S(P) = S(t) is solved for P at every sample by one vectorised Newton iteration from the
+    platform positions ``guess``; velocities and accelerations follow from the chain rule,
+    P' = G^-1 S' and P'' = G^-1 (S'' - bias) with G = dS/dP (``com_per_platform``).
+    """
+    position = np.asarray(guess, dtype=float)
     for _ in range(NEWTON_MAX_ITERATIONS):
         alpha = inverse_kinematics(robot, position)
         legs = leg_geometry(robot, position, alpha)
-        com = centre_of_mass(robot, position, masses, legs.elbows)
-        if target is None:  # the first guess starts at start and ends at goal, as S(t) does
-            displacement = com[-1] - com[0]
-            target = com[0] + sigma[:, None] * displacement
-        error = com - target
+        error = centre_of_mass(robot, position, masses, legs.elbows) - com
         com_per_platform = com_jacobian(legs, joint_jacobian(legs), masses)
         if np.abs(error).max() <= NEWTON_TOLERANCE:
             break
         position = position - np.linalg.solve(com_per_platform, error[..., None])[..., 0]
     else:
-        raise PlanningError(f'the CoM path from {start.tolist()} to {goal.tolist()} could not '
-                            f'be followed: |S(P) - S(t)| = {np.abs(error).max():.3g} m after '
+        raise PlanningError(f'the CoM path from {com[0].tolist()} to {com[-1].tolist()} could '
+                            f'not be followed: |S(P) - S(t)| = {np.abs(error).max():.3g} m after '
                             f'{NEWTON_MAX_ITERATIONS} Newton steps (near a singularity?)')
-    com_velocity = (sigma_rate / duration)[:, None] * displacement
-    com_accel = (sigma_accel / duration ** 2)[:, None] * displacement
     platform_per_com = np.linalg.inv(com_per_platform)
     velocity = (platform_per_com @ com_velocity[..., None])[..., 0]
     alpha_rate, alpha_bias = joint_rates(legs, velocity, np.zeros_like(velocity))

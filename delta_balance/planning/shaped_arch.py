@@ -198,9 +198,9 @@ class _ArchProblem:
         bands = [np.concatenate([grid] + [cut[2] for cut in self.cuts
                                           if cut[0] == 'band' and cut[1] == index])
                  for index, grid in enumerate(checked)]
-        residuals = [_complex_product(residual_weights(t, 2.0 * np.pi * band, mode.damping),
-                                      (force_scale * (directions @ mode.direction)
-                                       / mode.modal_mass)[:, None] * interpolation)
+        residuals = [complex_product(residual_weights(t, 2.0 * np.pi * band, mode.damping),
+                                     (force_scale * (directions @ mode.direction)
+                                      / mode.modal_mass)[:, None] * interpolation)
                      for mode, band in zip(self.frame.modes, bands)]
         # the force rows' points: the samples and the midpoints, each in its sample's segment
         points_tau = np.repeat(tau, 2)[:-1]
@@ -221,7 +221,7 @@ class _ArchProblem:
             force = model.reaction @ sigma + model.free
             known = len(self.cuts)
             self._add_force_cuts(model, force, peaks)
-            self._add_band_cuts(model, sigma)
+            self.cuts += band_cuts(model, sigma, self.tolerance)
             if len(self.cuts) == known:
                 norms = np.linalg.norm(force, axis=1) * self.budget
                 return _Solution(durations, tuple(np.split(sigma, np.cumsum(self.sizes)[:-1])),
@@ -229,7 +229,7 @@ class _ArchProblem:
             for cut in self.cuts[known:]:
                 block, upper = self._rows(model, cut)
                 self.highs.addRows(len(block), np.full(len(block), -highspy.kHighsInf), upper,
-                                   block.size, *_dense(block))
+                                   block.size, *dense_rows(block))
         return None
 
     def _rows(self, model, cut):
@@ -245,12 +245,9 @@ class _ArchProblem:
             block = np.hstack([np.einsum('rd,rdv->rv', third, model.reaction[samples]),
                                -np.eye(segments)[first]])
             return block, -np.einsum('rd,rd->r', third, model.free[samples])
-        # Re(e^(-i theta) z_m(f)) / tol <= cos(pi / K): inside the circle |z_m(f)| <= tol
-        rows = np.argmax(np.abs(model.bands[first][:, None] - second) <= 1e-9, axis=0)
-        block = (model.residuals[first][rows][:, None, :] * _TURNS).real.reshape(
-            -1, sum(self.sizes))
-        return (np.hstack([block / self.tolerance, np.zeros((len(block), segments))]),
-                np.full(len(block), math.cos(math.pi / POLYGON_SIDES)))
+        block, upper = band_rows(model.bands[first], model.residuals[first], second,
+                                 self.tolerance)
+        return np.hstack([block, np.zeros((len(block), segments))]), upper
 
     def _load(self, model, durations):
         """
@@ -263,35 +260,21 @@ class _ArchProblem:
         matrix = np.vstack([self.equalities] + [block for block, _ in blocks])
         segments = len(self.nodes)
         count = matrix.shape[1] - segments
-        lp = highspy.HighsLp()
-        lp.num_col_, lp.num_row_ = matrix.shape[1], len(matrix)
-        lp.col_cost_ = np.r_[np.zeros(count), durations / durations.sum()]
-        lp.col_lower_ = np.r_[np.full(count, -highspy.kHighsInf), np.zeros(segments)]
-        lp.col_upper_ = np.full(matrix.shape[1], highspy.kHighsInf)
-        lp.row_lower_ = np.r_[self.rest_values, np.full(len(matrix) - len(self.rest_values),
-                                                        -highspy.kHighsInf)]
-        lp.row_upper_ = np.concatenate([self.rest_values] + [upper for _, upper in blocks])
-        lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
-        lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = _dense(matrix)
-        self.highs.passModel(lp)
-        if self.basis is not None:
-            self.highs.setBasis(self.basis)
+        load_lp(self.highs, matrix, np.r_[np.zeros(count), durations / durations.sum()],
+                segments, self.rest_values, np.concatenate([upper for _, upper in blocks]),
+                self.basis)
 
     def _run(self, count):
         """Solve the LP as it stands: sigma'' (count,) exactly at rest, each segment's peak."""
-        highs = self.highs
-        highs.run()
-        if highs.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-            self.basis = None
+        x, self.basis = run_lp(self.highs)
+        if x is None:
             return None, None
-        self.basis = highs.getBasis()
         if self.first:
             self.first = False
             _FIRST_BASES.pop(self.shape, None)
             _FIRST_BASES[self.shape] = self.basis
             while len(_FIRST_BASES) > FIRST_BASES:
                 _FIRST_BASES.pop(next(iter(_FIRST_BASES)))
-        x = np.array(highs.getSolution().col_value)
         pieces = np.split(x[:count], np.cumsum(self.sizes)[:-1])
         sigma = np.concatenate([on_rest(piece, rest, values)
                                 for piece, (rest, values) in zip(pieces, self.rest)])
@@ -305,18 +288,69 @@ class _ArchProblem:
             self.cuts.append(('force', model.segment[broken], model.tau[broken],
                               force[broken] / norms[broken, None]))
 
-    def _add_band_cuts(self, model, sigma):
-        """Cut each band's local maxima on the exact check's grid that break the tolerance."""
-        for index, (residual, count) in enumerate(zip(model.residuals, model.checked)):
-            amplitudes = np.abs(residual[:count] @ sigma)
-            padded = np.pad(amplitudes, 1, constant_values=-np.inf)
-            peaks = np.flatnonzero((amplitudes > self.tolerance * (1.0 + CHECK_SLACK))
-                                   & (amplitudes >= padded[:-2]) & (amplitudes >= padded[2:]))
-            if len(peaks):
-                self.cuts.append(('band', index, model.bands[index][peaks], None))
+
+def load_lp(highs, matrix, cost, peaks, equalities, upper, basis):
+    """
+    Pass ``highs`` the LP min cost . x over the rows of ``matrix`` (dense), with ``basis``.
+
+    Its first len(``equalities``) rows equal them, the others are <= ``upper``; the last
+    ``peaks`` columns are >= 0 and the others free.  The ``basis`` of an earlier solve is
+    kept where it has as many rows.
+    """
+    columns = matrix.shape[1]
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = columns, len(matrix)
+    lp.col_cost_ = cost
+    lp.col_lower_ = np.r_[np.full(columns - peaks, -highspy.kHighsInf), np.zeros(peaks)]
+    lp.col_upper_ = np.full(columns, highspy.kHighsInf)
+    lp.row_lower_ = np.r_[equalities, np.full(len(matrix) - len(equalities), -highspy.kHighsInf)]
+    lp.row_upper_ = np.r_[equalities, upper]
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
+    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = dense_rows(matrix)
+    highs.passModel(lp)
+    if basis is not None and len(basis.row_status) == len(matrix):
+        highs.setBasis(basis)
 
 
-def _complex_product(complex_matrix, real_matrix):
+def run_lp(highs):
+    """Solve the LP that ``highs`` holds: its solution and basis, (None, None) if not optimal."""
+    highs.run()
+    if highs.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        return None, None
+    return np.array(highs.getSolution().col_value), highs.getBasis()
+
+
+def band_rows(band, residuals, frequencies, tolerance):
+    """
+    Return the LP rows of a mode's residual at ``frequencies`` of its ``band`` and their bounds.
+
+    Re(e^(-i theta) z_m(f)) / tol <= cos(pi / K) for the K sides of POLYGON_SIDES: inside the
+    circle |z_m(f)| <= tol; ``residuals`` (F, V) are z_m at the band's F frequencies.
+    """
+    rows = np.argmax(np.abs(band[:, None] - frequencies) <= 1e-9, axis=0)
+    block = (residuals[rows][:, None, :] * _TURNS).real.reshape(-1, residuals.shape[1])
+    return block / tolerance, np.full(len(block), math.cos(math.pi / POLYGON_SIDES))
+
+
+def band_cuts(model, values, tolerance):
+    """
+    Return the band cuts of each local maximum on the exact check's grid above ``tolerance``.
+
+    ``model`` has each mode's ``residuals``, ``bands`` and the ``checked`` grid's length;
+    ``values`` are the LP's unknowns.  A cut is ('band', mode index, frequencies, None).
+    """
+    cuts = []
+    for index, (residual, count) in enumerate(zip(model.residuals, model.checked)):
+        amplitudes = np.abs(residual[:count] @ values)
+        padded = np.pad(amplitudes, 1, constant_values=-np.inf)
+        peaks = np.flatnonzero((amplitudes > tolerance * (1.0 + CHECK_SLACK))
+                               & (amplitudes >= padded[:-2]) & (amplitudes >= padded[2:]))
+        if len(peaks):
+            cuts.append(('band', index, model.bands[index][peaks], None))
+    return cuts
+
+
+def complex_product(complex_matrix, real_matrix):
     """
     Return complex (F, N) @ real (N, V), as two real products.
 
@@ -325,7 +359,7 @@ def _complex_product(complex_matrix, real_matrix):
     return complex_matrix.real @ real_matrix + 1j * (complex_matrix.imag @ real_matrix)
 
 
-def _dense(matrix):
+def dense_rows(matrix):
     """Row starts, column indices and values of a dense (rows, columns) matrix, row-wise."""
     rows, columns = matrix.shape
     return (np.arange(0, matrix.size + 1, columns, dtype=np.int32),
@@ -334,24 +368,27 @@ def _dense(matrix):
 
 _LAST_FACTORS = {}
 """
-The duration factors of the last arch planned, by segment count and payload: the first guess
-of the next, as a cell plans arches alike one after another (a bounded set of keys).
+The duration factors of the last arch planned, by problem class, segment count and payload:
+the first guess of the next, as a cell plans arches alike one after another (a bounded set of
+keys).
 """
 
 
-def _shortest(problem, lowest):
+def shortest_durations(problem, lowest):
     """
     Return the shortest durations found with each segment's force on the frame in budget.
 
     Each segment has its own factor over its bang-bang duration at the budget, at least
     ``lowest``.  A segment's peak falls about as its factor^-2, so each factor takes a secant
     step on (log factor, log peak) of its own segment, until a passing arch's next steps
-    would shorten it by less than SCALE_TOLERANCE.
+    would shorten it by less than SCALE_TOLERANCE.  ``problem`` has the ``budget``, the
+    ``rigid_durations``, the budget ``asked``, the ``payload`` and solve(durations), as
+    _ArchProblem has them.
     """
     budget, base = problem.budget, problem.rigid_durations
     _check_durations(base, problem.asked)
     target = math.log(budget * (1.0 - 0.5 * SCALE_TOLERANCE))
-    key = (len(base), problem.payload)
+    key = (type(problem).__name__, len(base), problem.payload)
     factors = np.maximum(_LAST_FACTORS.get(key, np.full(len(base), START_SCALE)), lowest)
     history, best = [], None
     for _ in range(MAX_SEARCH_STEPS):
@@ -404,12 +441,12 @@ def shaped_arch(robot, segments, payload, max_frame_force, rate=1000.0, ringing=
     its band at the arch's end by the arch's own force.  Returns the Plans in order.
     Without a frame this is the bang-bang at the budget.
     """
-    with _blas().limit(limits=1, user_api='blas'):
+    with blas_pools().limit(limits=1, user_api='blas'):
         return _shaped_arch(robot, segments, payload, max_frame_force, rate, ringing)
 
 
 @functools.cache
-def _blas():
+def blas_pools():
     """
     Return the BLAS thread pools, held to one thread while an arch is planned.
 
@@ -429,9 +466,9 @@ def _shaped_arch(robot, segments, payload, max_frame_force, rate, ringing):
     for _ in range(MAX_TIGHTENINGS):
         problem = _ArchProblem(robot, segments, payload, budget, tolerance, rate, ringing,
                                max_frame_force)
-        solution = _shortest(problem, lowest)
+        solution = shortest_durations(problem, lowest)
         plans = _plans(problem, solution, rate)
-        needed = _limit_factor(robot, plans)
+        needed = limit_factor(robot, plans)
         if needed is not None:
             lowest = needed * (solution.durations / problem.rigid_durations).max()
             continue
@@ -451,7 +488,7 @@ def _shaped_arch(robot, segments, payload, max_frame_force, rate, ringing):
                         f'(budget {max_frame_force:g} N)')
 
 
-def _limit_factor(robot, plans):
+def limit_factor(robot, plans):
     """None if every plan keeps the joint limits, else the factor its durations need."""
     for plan in plans:
         try:

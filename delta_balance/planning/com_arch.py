@@ -1,0 +1,507 @@
+"""
+The arch as one LP in 3-D: the CoM free inside a corridor, the frame still (issue 20).
+
+The unknown is the CoM trajectory S(t) of the whole arch, its S'' piecewise linear on KNOTS
+intervals in each of x, y, z.  The shaking force -M S'' is linear in the knots' values, so
+is the force on the compliant frame F - M a (frame_response.frame_reaction_basis, at the
+samples and halfway between them), every mode's residual at the arch's end and S(t) itself.
+The tool P is a smooth function of S (the inverse of model/mass_model), linearised around
+the last solution, P ~ P_ref + G^-1 (S - S_ref): the corridor is a set of linear
+inequalities on the knots too.  For a fixed duration and fixed windows the arch is one LP
+(least peak force on the frame), solved again around each new solution (a sequential LP);
+the windows' gate and the shortest duration are searched outside it.  The sampled plan is
+checked exactly afterwards.
+"""
+
+from dataclasses import dataclass
+import functools
+import math
+
+from delta_balance.model.frame_response import (band_count, band_frequencies, frame_figures,
+                                                frame_reaction, frame_reaction_basis,
+                                                peak_frame_reaction, residual_weights,
+                                                with_midpoints)
+from delta_balance.model.kinematics import inverse_kinematics, joint_jacobian, leg_geometry
+from delta_balance.model.mass_model import centre_of_mass, com_jacobian, PointMasses
+from delta_balance.planning.planner import follow_com, plan_platform_path
+from delta_balance.planning.sampling import PlanningError, sample_times
+from delta_balance.planning.shaped import BAND_DENSITY, CHECK_SLACK, on_rest
+from delta_balance.planning.shaped_arch import (band_cuts, BAND_MARGIN, band_rows, blas_pools,
+                                                complex_product, dense_rows, FORCE_CUT_TOLERANCE,
+                                                FRAME_MARGIN, limit_factor, load_lp,
+                                                MAX_ROUNDS, MAX_TIGHTENINGS, run_lp,
+                                                shortest_durations, START_SCALE)
+import highspy
+import numpy as np
+
+PROFILE = 'com_arch'
+KNOTS = 48
+"""Intervals of S'' over the arch, in time."""
+WALL_MARGIN = 1e-4
+"""m the linearised tool keeps inside a column's wall, for the linearisation's error."""
+CORRIDOR_TOLERANCE = 1e-6
+"""m: the sampled tool may be this far outside the corridor (Newton's and rounding's error)."""
+ARCH_FORCE_TOLERANCE = 3.0 * FORCE_CUT_TOLERANCE
+"""The polyhedral norm's error (as shaped_arch.FORCE_CUT_TOLERANCE) in 3-D, within FRAME_MARGIN."""
+CUT_TOLERANCE = 1e-9
+"""m: the LP's tool is cut where it is this far outside the corridor, walls WALL_MARGIN in."""
+SLP_ROUNDS = 4
+"""LPs solved again around the last solution, at the found duration, to put the tool inside."""
+GATE_RANGE = (0.0, 0.5)
+"""The fractions of the arch's duration searched for the end of the lift column, t1 / T."""
+GATE_STEPS = 8
+"""Golden-section steps of the gate search."""
+INITIAL_ROW_STEP = 4
+"""The LP's first force and corridor rows are on a grid this many times finer than the knots."""
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+_E_Z = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """
+    The gate of an arch for the tool (m): two columns of radius ``clearance`` and a floor.
+
+    Over [0, t1] the tool is inside the column above ``pick`` and not below it; over
+    [t1, t2] it is at or above the floor, the plane through the two lift points (``lift``
+    above pick and place) that is level across the transfer; over [t2, T] it is inside the
+    column above ``place`` and not below it.  A slanted transfer has a slanted floor.
+    """
+
+    pick: np.ndarray
+    place: np.ndarray
+    lift: float
+    clearance: float
+
+    @functools.cached_property
+    def floor(self):
+        """Return (g, h) of the floor g . P <= h, g = (slope u, -1) with u the unit xy step."""
+        step = self.place - self.pick
+        across = np.linalg.norm(step[:2])
+        direction, slope = np.zeros(3), 0.0
+        start = max(self.pick, self.place, key=lambda point: point[2]) + self.lift * _E_Z
+        if across > 1e-9:  # else level, at the higher lift point
+            direction[:2], slope = step[:2] / across, step[2] / across
+            start = self.pick + self.lift * _E_Z
+        normal = slope * direction - _E_Z
+        return normal, float(normal @ start)
+
+    @property
+    def corners(self):
+        """Return the gate path's four corners, (4, 3): pick, the lift points, place."""
+        return np.array([self.pick, self.pick + self.lift * _E_Z, self.place + self.lift * _E_Z,
+                         self.place])
+
+    def windows(self, tau, gate):
+        """
+        Return which window each sample at ``tau`` (N,) is in, (3, N): pick, floor, place.
+
+        The sample at each gate is in both windows it separates.
+        """
+        index = np.arange(len(tau))
+        first, last = np.searchsorted(tau, [gate, 1.0 - gate])
+        return np.array([index <= first, (index >= first) & (index <= last), index >= last])
+
+    def outside(self, points, windows, wall_margin=0.0):
+        """
+        Return how far (m) each point (N, 3) is outside the corridor, (N,), and each part.
+
+        The parts, (4, N): beyond a column's wall (by ``wall_margin`` less), below a column's
+        foot, below the floor; 0 inside.  ``windows`` as :meth:`windows` returns them.
+        """
+        parts = np.zeros((3, len(points)))
+        for window, centre in ((windows[0], self.pick), (windows[2], self.place)):
+            radius = np.linalg.norm(points[:, :2] - centre[:2], axis=1)
+            parts[0] = np.where(window, np.maximum(parts[0], radius - self.clearance
+                                                   + wall_margin), parts[0])
+            parts[1] = np.where(window, np.maximum(parts[1], centre[2] - points[:, 2]), parts[1])
+        normal, bound = self.floor
+        parts[2] = np.where(windows[1], points @ normal - bound, 0.0)
+        parts = np.maximum(parts, 0.0)
+        return parts.max(axis=0), parts
+
+    def cuts(self, points, windows, tau):
+        """
+        Return the half-spaces g . P <= h that the ``points`` break, as (tau, g, h) arrays.
+
+        A column's wall is cut by its tangent plane at the point's direction, WALL_MARGIN
+        inside; its foot and the floor are planes already.
+        """
+        _, parts = self.outside(points, windows, WALL_MARGIN)
+        parts = parts > CUT_TOLERANCE
+        taus, normals, bounds = [], [], []
+        for window, centre in ((windows[0], self.pick), (windows[2], self.place)):
+            offset = points[:, :2] - centre[:2]
+            wall = window & parts[0] & (np.linalg.norm(offset, axis=1)
+                                        > self.clearance - WALL_MARGIN)
+            normal = np.zeros((wall.sum(), 3))
+            normal[:, :2] = offset[wall] / np.linalg.norm(offset[wall], axis=1)[:, None]
+            taus.append(tau[wall])
+            normals.append(normal)
+            bounds.append(normal @ centre + self.clearance - WALL_MARGIN)
+            foot = window & (points[:, 2] < centre[2] - CUT_TOLERANCE)
+            taus.append(tau[foot])
+            normals.append(np.tile(-_E_Z, (foot.sum(), 1)))
+            bounds.append(np.full(foot.sum(), -centre[2]))
+        normal, bound = self.floor
+        low = parts[2]
+        taus.append(tau[low])
+        normals.append(np.tile(normal, (low.sum(), 1)))
+        bounds.append(np.full(low.sum(), bound))
+        return np.concatenate(taus), np.vstack(normals), np.concatenate(bounds)
+
+    def walls(self, windows, tau, sides=8):
+        """
+        Return the rows of the corridor at ``tau`` as :meth:`cuts` does: the LP's first rows.
+
+        A column's wall is a polygon of ``sides`` inside its circle by WALL_MARGIN.
+        """
+        angles = 2.0 * np.pi * np.arange(sides) / sides
+        normals = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(sides)])
+        radius = (self.clearance - WALL_MARGIN) * math.cos(math.pi / sides)
+        floor, height = self.floor
+        rows = []
+        for window, centre in ((windows[0], self.pick), (windows[2], self.place)):
+            rows += [(window, normals, normals @ centre + radius), (window, -_E_Z[None],
+                                                                    np.array([-centre[2]]))]
+        rows.append((windows[1], floor[None], np.array([height])))
+        return (np.concatenate([np.repeat(tau[part], len(g)) for part, g, _ in rows]),
+                np.vstack([np.tile(g, (part.sum(), 1)) for part, g, _ in rows]),
+                np.concatenate([np.tile(h, part.sum()) for part, _, h in rows]))
+
+
+def arch_corridor(arch, clearance):
+    """Return the Corridor of a planning.arch.Arch: its gate path, ``clearance`` m wide."""
+    return Corridor(np.asarray(arch.pick, dtype=float), np.asarray(arch.place, dtype=float),
+                    float(arch.lift), float(clearance))
+
+
+def knot_integrals(t, duration, knots):
+    """
+    Return S'', S' and S - S(0) at times ``t`` (N,) per unit knot value, (N, knots + 1) each.
+
+    S'' is linear between the knots k T / knots, from rest; exact (cubic between knots).
+    """
+    step = duration / knots
+    unit = np.eye(knots + 1)
+    rise = 0.5 * step * (unit[:-1] + unit[1:])
+    knot_rates = np.vstack([np.zeros(knots + 1), np.cumsum(rise, axis=0)])
+    moves = step * knot_rates[:-1] + step ** 2 * (unit[:-1] / 3.0 + unit[1:] / 6.0)
+    knot_positions = np.vstack([np.zeros(knots + 1), np.cumsum(moves, axis=0)])
+    left = np.minimum(np.floor(t / step).astype(int), knots - 1)
+    s = (t - left * step)[:, None]
+    slope = (unit[left + 1] - unit[left]) / step
+    accelerations = unit[left] + s * slope
+    rates = knot_rates[left] + s * unit[left] + s ** 2 / 2.0 * slope
+    positions = (knot_positions[left] + s * knot_rates[left] + s ** 2 / 2.0 * unit[left]
+                 + s ** 3 / 6.0 * slope)
+    return accelerations, rates, positions
+
+
+def _per_axis(matrix):
+    """Return a (N, K) matrix on each axis's knots as (N, 3, 3 K), knots k * 3 + axis."""
+    return np.einsum('nk,ad->nakd', matrix, np.eye(3)).reshape(len(matrix), 3, -1)
+
+
+@dataclass(frozen=True)
+class _Solution:
+    """One LP's answer: the duration (1,) s, the peak force on the frame (1,) N, the motion."""
+
+    durations: np.ndarray
+    peaks: np.ndarray
+    t: np.ndarray
+    motion: object
+
+
+@dataclass(frozen=True)
+class _Model:
+    """
+    The arch's linear maps at one duration, on the V = 3 (KNOTS + 1) knot values of S''.
+
+    ``reaction`` (2N - 1, 3, V) and ``free`` (2N - 1, 3): the force on the frame over the
+    budget, and the ringing's part, at the N samples and the midpoints between them, whose
+    fractions of the duration are ``points``; ``tool`` (N, 3, V) and ``tool_offset`` (N, 3):
+    the linearised tool at the samples;
+    ``rest`` (6, V): S'(T) and S(T) - S(0); ``bands``, ``residuals`` and ``checked`` as in
+    shaped_arch.
+    """
+
+    t: np.ndarray
+    tau: np.ndarray
+    points: np.ndarray
+    windows: np.ndarray
+    kinematics: tuple
+    rest: np.ndarray
+    reaction: np.ndarray
+    free: np.ndarray
+    tool: np.ndarray
+    tool_offset: np.ndarray
+    bands: list
+    residuals: list
+    checked: list
+
+
+class _ArchLP:
+    """The LP of one arch through ``corridor`` at a budget (N), its cuts and its basis."""
+
+    def __init__(self, robot, corridor, payload, budget, tolerance, rate, ringing, gate):
+        self.robot, self.frame, self.rate, self.ringing = robot, robot.frame, rate, ringing
+        self.corridor, self.payload, self.cuts = corridor, payload, []
+        self.masses = PointMasses.of(robot, payload)
+        self.ends = centre_of_mass(robot, np.array([corridor.pick, corridor.place]),
+                                   self.masses)
+        self.budget, self.tolerance = budget, tolerance * (1.0 - BAND_MARGIN)
+        self.asked = budget  # N, the budget asked for, which refusals name
+        mass = self.masses.total
+        length = np.linalg.norm(self.ends[1] - self.ends[0]) + 2.0 * corridor.lift
+        self.rigid_durations = np.array([2.0 * math.sqrt(mass * length / budget)])
+        self.count = 3 * (KNOTS + 1)
+        displacement = self.ends[1] - self.ends[0]
+        self.rest_values = np.r_[np.zeros(3), displacement]
+        if self.frame is not None:
+            uncertainty, duration = self.frame.frequency_uncertainty, self.rigid_durations[0]
+            self.cuts += [('band', index, band_frequencies(mode.frequency, uncertainty, band_count(
+                mode.frequency, uncertainty, duration, BAND_DENSITY)), None)
+                for index, mode in enumerate(self.frame.modes)]
+        self.use_gate(gate)
+        self.highs = highspy.Highs()
+        self.highs.setOptionValue('output_flag', False)
+        self.highs.setOptionValue('presolve', 'off')
+        self.highs.setOptionValue('threads', 1)
+        self.basis = None
+
+    def use_gate(self, gate):
+        """
+        Set the gate t1 / T = 1 - t2 / T of the corridor's windows, and its first rows.
+
+        The band cuts hold whatever the windows and stay; the force cuts start again, as the
+        LP's time grows with its rows.  The tool is linearised around the gate path again.
+        """
+        self.gate = gate
+        self.reference = (np.array([0.0, gate, 1.0 - gate, 1.0]), self.corridor.corners)
+        tau = np.linspace(0.0, 1.0, KNOTS * INITIAL_ROW_STEP + 1)
+        directions = np.vstack([np.eye(3), -np.eye(3)])
+        self.cuts = [cut for cut in self.cuts if cut[0] == 'band'] + [
+            ('force', np.repeat(tau, len(directions)), np.tile(directions, (len(tau), 1)), None),
+            ('corridor', *self.corridor.walls(self.corridor.windows(tau, gate), tau))]
+        self.basis = None
+
+    def model(self, duration):
+        """Return the arch's linear maps at ``duration`` s."""
+        robot, frame, mass = self.robot, self.frame, self.masses.total
+        t = sample_times(duration, self.rate)
+        tau = t / duration
+        kinematics = knot_integrals(t, duration, KNOTS)
+        accelerations, _, positions = kinematics
+        forces = -mass / self.budget * _per_axis(accelerations)
+        points, reaction = with_midpoints(t, forces)
+        free = np.zeros((len(points), 3))
+        if frame is not None:
+            reaction = frame_reaction_basis(frame, t, forces, mass, midpoints=True)
+            if self.ringing is not None:
+                free = frame_reaction(frame, points, free, mass, self.ringing) / self.budget
+        known_tau, known_points = self.reference
+        platform = np.column_stack([np.interp(tau, known_tau, axis) for axis in known_points.T])
+        legs = leg_geometry(robot, platform, inverse_kinematics(robot, platform))
+        platform_per_com = np.linalg.inv(com_jacobian(legs, joint_jacobian(legs), self.masses))
+        com = centre_of_mass(robot, platform, self.masses, legs.elbows)
+        tool = np.einsum('nrd,nk->nrkd', platform_per_com, positions).reshape(len(t), 3, -1)
+        offset = platform + np.einsum('nrd,nd->nr', platform_per_com, self.ends[0] - com)
+        checked, bands, residuals = [], [], []
+        if frame is not None:
+            for index, mode in enumerate(frame.modes):
+                grid = band_frequencies(mode.frequency, frame.frequency_uncertainty, band_count(
+                    mode.frequency, frame.frequency_uncertainty, duration))
+                band = np.concatenate([grid] + [cut[2] for cut in self.cuts
+                                                if cut[0] == 'band' and cut[1] == index])
+                load = -mass / mode.modal_mass * (_per_axis(accelerations).transpose(0, 2, 1)
+                                                  @ mode.direction)
+                checked.append(len(grid))
+                bands.append(band)
+                residuals.append(complex_product(residual_weights(t, 2.0 * np.pi * band,
+                                                                  mode.damping), load))
+        _, rates, positions = knot_integrals(t[-1:], duration, KNOTS)
+        rest = np.vstack([_per_axis(rates)[0], _per_axis(positions)[0]])  # S'(T), S(T) - S(0)
+        return _Model(t, tau, points / duration, self.corridor.windows(tau, self.gate),
+                      kinematics, rest, reaction, free, tool, offset, bands, residuals, checked)
+
+    def solve(self, durations):
+        """Return the least peak of the force on the frame in ``durations`` (1,) s, or None."""
+        model = self.model(float(durations[0]))
+        self._load(model)
+        for _ in range(MAX_ROUNDS):
+            values, peak = self._run(model.rest)
+            if values is None:
+                return None
+            force = model.reaction @ values + model.free
+            tool = model.tool @ values + model.tool_offset
+            known = len(self.cuts)
+            norms = np.linalg.norm(force, axis=1)
+            broken = np.flatnonzero(norms > peak * (1.0 + ARCH_FORCE_TOLERANCE))
+            if len(broken):
+                self.cuts.append(('force', model.points[broken],
+                                  force[broken] / norms[broken, None], None))
+            self.cuts += band_cuts(model, values, self.tolerance)
+            corridor = self.corridor.cuts(tool, model.windows, model.tau)
+            if len(corridor[0]):
+                self.cuts.append(('corridor', *corridor))
+            if len(self.cuts) == known:
+                return self._solution(model, durations, values, norms, tool)
+            for cut in self.cuts[known:]:
+                block, upper = self._rows(model, cut)
+                self.highs.addRows(len(block), np.full(len(block), -highspy.kHighsInf), upper,
+                                   block.size, *dense_rows(block))
+        return None
+
+    def _solution(self, model, durations, values, norms, tool):
+        """Follow the LP's CoM with the platform, and keep it as the next linearisation's."""
+        accelerations, rates, positions = (_per_axis(matrix) @ values
+                                           for matrix in model.kinematics)
+        motion, _ = follow_com(self.robot, self.masses, tool, self.ends[0] + positions, rates,
+                               accelerations)
+        self.reference = (model.tau, motion.platform_positions)
+        return _Solution(np.asarray(durations, dtype=float), np.array([norms.max() * self.budget]),
+                         model.t, motion)
+
+    def _rows(self, model, cut):
+        """Return the LP rows of ``cut`` at the duration of ``model`` and their upper bounds."""
+        kind, first, second, third = cut
+        if kind == 'band':
+            block, upper = band_rows(model.bands[first], model.residuals[first], second,
+                                     self.tolerance)
+            return np.hstack([block, np.zeros((len(block), 1))]), upper
+        if kind == 'force':  # n . f(t) / budget - p <= 0 at the point nearest tau
+            points = np.rint(first * (len(model.points) - 1)).astype(int)
+            return (np.hstack([np.einsum('rd,rdv->rv', second, model.reaction[points]),
+                               -np.ones((len(points), 1))]),
+                    -np.einsum('rd,rd->r', second, model.free[points]))
+        samples = np.rint(first * (len(model.t) - 1)).astype(int)
+        # g . P(t) <= h in mm, P linearised around the last solution
+        return (1e3 * np.hstack([np.einsum('rd,rdv->rv', second, model.tool[samples]),
+                                 np.zeros((len(samples), 1))]),
+                1e3 * (third - np.einsum('rd,rd->r', second, model.tool_offset[samples])))
+
+    def _load(self, model):
+        """Pass the LP of every cut so far to HiGHS, with the basis of the last solve."""
+        blocks = [self._rows(model, cut) for cut in self.cuts]
+        rest = np.hstack([model.rest, np.zeros((len(model.rest), 1))])
+        matrix = np.vstack([rest] + [block for block, _ in blocks])
+        load_lp(self.highs, matrix, np.r_[np.zeros(self.count), 1.0], 1, self.rest_values,
+                np.concatenate([upper for _, upper in blocks]), self.basis)
+
+    def _run(self, rest):
+        """Solve the LP as it stands: the knot values exactly at rest, and the peak."""
+        x, self.basis = run_lp(self.highs)
+        if x is None:
+            return None, None
+        return on_rest(x[:self.count], rest, self.rest_values), x[self.count]
+
+
+_LAST_GATES = {}
+"""
+The gate searched for the last arch of each payload, lift and mount (a frame or none): the
+next arch alike takes it unsearched, as a cell plans arches alike one after another (a
+bounded set of keys).  Any gate is feasible; only the least duration depends on it.
+"""
+
+
+def _gate(problem):
+    """
+    Set the gate t1 / T (t2 / T = 1 - t1 / T) whose LP has the least peak, at T's first guess.
+
+    A golden-section search over GATE_RANGE.
+    """
+    duration = START_SCALE * problem.rigid_durations
+
+    def peak(gate):
+        problem.use_gate(gate)
+        solution = problem.solve(duration)
+        return math.inf if solution is None else float(solution.peaks[0])
+
+    low, high = GATE_RANGE
+    first, second = high - _GOLDEN * (high - low), low + _GOLDEN * (high - low)
+    first_peak, second_peak = peak(first), peak(second)
+    for _ in range(GATE_STEPS):
+        if first_peak <= second_peak:
+            high, second, second_peak = second, first, first_peak
+            first = high - _GOLDEN * (high - low)
+            first_peak = peak(first)
+        else:
+            low, first, first_peak = first, second, second_peak
+            second = low + _GOLDEN * (high - low)
+            second_peak = peak(second)
+    problem.use_gate(first if first_peak <= second_peak else second)
+
+
+def com_arch(robot, arch, payload, max_frame_force, clearance, rate=1000.0, ringing=None,
+             gate=None):
+    """
+    Plan the arch (planning.arch.Arch) as one CoM trajectory through its corridor.
+
+    The tool stays in the Corridor of ``arch`` ``clearance`` m wide; ``payload`` kg rides on
+    the platform.  The force on the frame stays within ``max_frame_force`` (N), counting the
+    free vibration of the FrameState ``ringing`` the frame starts with; every mode of
+    ``robot.frame`` is left within its residual_tolerance over its band at the end.  Without
+    a frame the shaking force itself is kept within the budget.  The windows end at ``gate``
+    t1 / T and start again at t2 / T = 1 - ``gate``: searched when None.  Returns (Plan,).
+    """
+    if not clearance > WALL_MARGIN:
+        raise PlanningError(f'clearance = {clearance!r} m: the com_arch corridor must be wider '
+                            f'than its WALL_MARGIN = {WALL_MARGIN:g} m')
+    with blas_pools().limit(limits=1, user_api='blas'):
+        return (_com_arch(robot, arch_corridor(arch, clearance), payload, max_frame_force,
+                          rate, ringing, gate),)
+
+
+def _com_arch(robot, corridor, payload, max_frame_force, rate, ringing, gate):
+    frame = robot.frame
+    tolerance = frame.residual_tolerance if frame is not None else math.inf
+    lowest = 0.0
+    problem = _ArchLP(robot, corridor, payload, max_frame_force, tolerance, rate, ringing,
+                      GATE_RANGE[0])
+    key = (round(float(payload), 6), round(corridor.lift, 4), frame is None)
+    if gate is not None or key in _LAST_GATES:
+        problem.use_gate(_LAST_GATES[key] if gate is None else gate)
+    else:
+        _gate(problem)
+        _LAST_GATES[key] = problem.gate
+    gate = problem.gate
+    for _ in range(MAX_TIGHTENINGS):
+        solution = shortest_durations(problem, lowest)
+        for _ in range(SLP_ROUNDS):
+            windows = corridor.windows(solution.t / solution.t[-1], gate)
+            outside = corridor.outside(solution.motion.platform_positions, windows)[0].max()
+            if outside <= CORRIDOR_TOLERANCE:
+                break
+            solution = problem.solve(solution.durations)
+            if solution is None:
+                raise PlanningError(f'the com_arch LP failed at the duration it had found, '
+                                    f'the tool {outside:.3g} m outside the corridor')
+        if outside > CORRIDOR_TOLERANCE:
+            raise PlanningError(f'the com_arch tool stays {outside:.3g} m outside the corridor '
+                                f'after {SLP_ROUNDS} linearisations (CORRIDOR_TOLERANCE = '
+                                f'{CORRIDOR_TOLERANCE:g} m)')
+        motion = solution.motion
+        plan = plan_platform_path(robot, solution.t, motion.platform_positions,
+                                  motion.platform_velocities, motion.platform_accelerations,
+                                  payload, PROFILE, check=False)
+        needed = limit_factor(robot, (plan,))
+        if needed is not None:
+            lowest = needed * solution.durations[0] / problem.rigid_durations[0]
+            continue
+        if frame is None:
+            peak, worst = plan.peak_shaking_force, 0.0
+        else:
+            worst = frame_figures(frame, plan.t, plan.shaking_force)[
+                'frame_worst_residual_amplitude']
+            peak = peak_frame_reaction(frame, plan.t, plan.shaking_force, plan.moving_mass,
+                                       ringing)
+        if worst <= tolerance * (1.0 + CHECK_SLACK) and \
+                peak <= max_frame_force * (1.0 + FRAME_MARGIN):
+            return plan
+        if frame is not None:
+            problem.tolerance *= min(1.0, frame.residual_tolerance / worst)
+        problem.budget *= min(1.0, max_frame_force / peak)
+    raise PlanningError(f'the com_arch failed its exact check {MAX_TIGHTENINGS} times: worst '
+                        f'residual {worst:.3g} m, force on the frame {peak:.1f} N (budget '
+                        f'{max_frame_force:g} N)')

@@ -1,0 +1,122 @@
+"""The arch as one LP in 3-D: the CoM free inside the gate corridor (com_arch cycles)."""
+
+from dataclasses import replace
+
+from delta_balance import PlanningError
+from delta_balance.planning.arch import Arch, CornerPath, make_arch
+from delta_balance.planning.com_arch import (arch_corridor, com_arch, Corridor,
+                                             CORRIDOR_TOLERANCE, knot_integrals)
+from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, frame_force, FRAME_MARGIN,
+                                               LIFT, OBJECT_MASS, plan_cycle, standard_cycle)
+from delta_balance.planning.planner import check_limits
+from delta_balance.planning.shaped_arch import shaped_arch
+from delta_balance.planning.topp import time_optimal_plan
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope='module')
+def cycle(robot):
+    return plan_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET, 'com_arch')
+
+
+def test_the_knots_integrate_to_the_closed_form():
+    """S'' = t on the knots (exact for a piecewise-linear S''): S' = t^2 / 2, S = t^3 / 6."""
+    duration, knots = 0.3, 12
+    t = np.linspace(0.0, duration, 97)
+    accelerations, rates, positions = knot_integrals(t, duration, knots)
+    values = np.linspace(0.0, duration, knots + 1)
+    assert accelerations @ values == pytest.approx(t, abs=1e-15)
+    assert rates @ values == pytest.approx(t ** 2 / 2.0, abs=1e-15)
+    assert positions @ values == pytest.approx(t ** 3 / 6.0, abs=1e-15)
+    assert positions @ np.ones(knots + 1) == pytest.approx(t ** 2 / 2.0, abs=1e-15)
+
+
+def test_the_corridor_says_how_far_the_tool_is_outside():
+    corridor = Corridor(np.array([0.0, 0.0, -1.0]), np.array([0.3, 0.0, -0.99]), 0.025, 0.005)
+    tau = np.linspace(0.0, 1.0, 11)
+    windows = corridor.windows(tau, 0.2)
+    assert windows.sum(axis=1).tolist() == [3, 7, 3]  # the gates' samples in two windows
+    points = np.tile([0.15, 0.0, -0.97], (11, 1))  # on the floor: -1 + 0.025 + 0.01 / 2
+    points[0] = [0.008, 0.0, -1.0]  # 3 mm beyond the pick column's wall
+    points[1] = [0.0, 0.0, -1.002]  # 2 mm below the pick
+    points[5, 2] = -0.975  # 5 mm below the slanted floor
+    points[6, 2] = -0.98  # 1 cm below the floor, as measured vertically
+    points[10] = [0.3, 0.004, -0.99]  # at the place, inside its column
+    outside, _ = corridor.outside(points, windows)
+    expected = np.zeros(11)
+    expected[[0, 1, 6]] = [0.003, 0.002, 0.01]
+    expected[[2, 8, 9]] = np.hypot(0.15, 0.0) - 0.005  # in a column's window, out of it
+    expected[5] = 0.005
+    assert outside == pytest.approx(expected, abs=1e-12)
+
+
+def test_a_straight_corridor_gives_the_straight_arch_law(robot):
+    """
+    Reduction: no lift and columns 0.2 mm wide leave the line pick -> place as the lowest path.
+
+    The frame-still law on it is com_shaped's one segment (shaped_arch): rising off the line
+    gains nothing, and the duration is the same to 1 %.
+    """
+    pick, place = np.array([-0.1525, 0.0, -1.0]), np.array([0.1525, 0.0, -1.0])
+    plan, = com_arch(robot, Arch(pick, place, 1e-6), OBJECT_MASS, BUDGET, 2e-4, gate=0.01)
+    shaped, = shaped_arch(robot, [(pick, place)], OBJECT_MASS, BUDGET)
+    assert plan.duration == pytest.approx(shaped.duration, rel=0.01)
+
+
+def test_on_a_rigid_mount_it_is_faster_than_the_blended_arch(robot):
+    """Free to choose its path in a corridor at least as wide, it beats toppra's fixed one."""
+    rigid = replace(robot, frame=None)
+    arch = make_arch(rigid, *standard_cycle(rigid), LIFT)
+    plan, = com_arch(rigid, arch, OBJECT_MASS, BUDGET, CLEARANCE)
+    blended = time_optimal_plan(rigid, CornerPath(arch.corners, CLEARANCE), OBJECT_MASS, BUDGET,
+                                1000.0)
+    assert plan.duration <= blended.duration
+    assert plan.peak_shaking_force <= BUDGET * (1 + FRAME_MARGIN)
+    check_limits(rigid, plan)
+
+
+def test_the_cycle_keeps_the_corridor_the_budget_and_the_frame_still(robot, cycle):
+    arch = make_arch(robot, *standard_cycle(robot), LIFT)
+    for move, gate_path in ((cycle.carry, arch), (cycle.back, arch.backwards())):
+        plan, = move.plans
+        corridor = arch_corridor(gate_path, CLEARANCE)
+        heights = np.minimum(gate_path.pick[2], gate_path.place[2])
+        assert plan.platform_positions[:, 2].min() >= heights - CORRIDOR_TOLERANCE
+        check_limits(robot, plan)
+        # every sample in a window of the corridor: a column or above the floor
+        in_column = [np.linalg.norm(plan.platform_positions[:, :2] - centre[:2], axis=1)
+                     <= CLEARANCE + CORRIDOR_TOLERANCE for centre in (corridor.pick,
+                                                                      corridor.place)]
+        normal, bound = corridor.floor
+        above = plan.platform_positions @ normal <= bound + CORRIDOR_TOLERANCE
+        assert (in_column[0] | in_column[1] | above).all()
+        assert in_column[0][0] and in_column[1][-1]
+    assert cycle.frame_force <= BUDGET * (1 + FRAME_MARGIN)
+    tolerance = robot.frame.residual_tolerance
+    assert max(cycle.pick_residual, cycle.place_residual) <= tolerance * (1 + 1e-6)
+    assert cycle.settle_time == 0.0
+    assert cycle.cycles_per_minute >= 115.0
+
+
+def test_the_compliant_simulator_keeps_the_budget_and_the_frame_still(robot, cycle):
+    """
+    Newton's law on PyBullet's compliant frame, one period from rest, against the model's.
+
+    The arches are planned for the ringing that the repeated cycle starts them with; from
+    rest the first period meets another ringing, and the force on the frame differs by what
+    a residual within the tolerance adds (the model's from rest, not the budget, is the
+    reference here).
+    """
+    from delta_balance.sim.pick_place import simulate_cycle
+
+    run = simulate_cycle(robot, cycle, frame=robot.frame)
+    predicted = frame_force(robot.frame, cycle.timed_plans(1), cycle.cycle_time)
+    assert predicted * 0.99 <= run.peak_shaking_force <= predicted * 1.005
+    assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
+
+
+def test_a_corridor_narrower_than_its_margin_is_refused(robot):
+    arch = make_arch(robot, *standard_cycle(robot), LIFT)
+    with pytest.raises(PlanningError, match='clearance'):
+        com_arch(robot, arch, OBJECT_MASS, BUDGET, 1e-5)
