@@ -116,6 +116,17 @@ def test_the_compliant_simulator_keeps_the_budget_and_the_frame_still(robot, cyc
     assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
 
 
+def test_the_compliant_simulators_steady_cycle_keeps_the_budget(robot, cycle):
+    """The last of SIM_PERIODS periods from rest: the steady cycle the arches are planned for."""
+    from delta_balance.commands.cycle import SIM_PERIODS
+    from delta_balance.sim.pick_place import simulate_cycle
+
+    run = simulate_cycle(robot, cycle, frame=robot.frame, periods=SIM_PERIODS)
+    assert run.peak_shaking_force == pytest.approx(cycle.frame_force, rel=0.01)
+    assert run.peak_shaking_force <= BUDGET * 1.01
+    assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
+
+
 def test_a_corridor_narrower_than_its_margin_is_refused(robot):
     arch = make_arch(robot, *standard_cycle(robot), LIFT)
     with pytest.raises(PlanningError, match='clearance'):
