@@ -8,7 +8,7 @@ Benchmark: planning pick and places, paper robot, default frame, 1 kHz, 1,000 N.
    today's route (a shaped LP per segment in a duration search, in a search of the rigid-base
    budget), on the first BASELINE_REQUESTS of them: it takes seconds each.
 2. The standard cycle (25 mm up, 305 mm across, 25 mm down, 2 kg object): the median time
-   of REPEATS plans of each row, and its cycles/min.
+   of REPEATS plans of each row (one of com_arch's, which takes minutes), and its cycles/min.
 3. com_shaped's standard cycle at finer LP resolutions (more knots, a tighter duration
    search, the servo margin dropped), and a new pick and place's planning time at each:
    how close the default's cycles/min is to what this formulation can reach, at what cost.
@@ -32,6 +32,7 @@ NEW_REQUESTS = 50
 BASELINE_REQUESTS = 5
 SEED = 16
 REPEATS = 5
+ONCE = ('com_arch',)  # rows planned once: their cycle takes minutes
 RESOLUTION_REQUESTS = 10
 RESOLUTIONS = (  # shaped_arch's settings, the default first
     {'ARCH_KNOTS': shaped_arch.ARCH_KNOTS, 'MIN_SEGMENT_KNOTS': shaped_arch.MIN_SEGMENT_KNOTS},
@@ -75,10 +76,10 @@ def main():
     print(f'  com_shaped, the chain of {len(planned)}: {rate:.1f} pick and places/min, force '
           f'on the frame at most {force:.1f} N')
     pick, place = standard_cycle(robot)
-    print(f'\nplan_cycle, standard cycle, median of {REPEATS} runs:')
+    print(f'\nplan_cycle, standard cycle, median of {REPEATS} runs ({", ".join(ONCE)}: one):')
     for row in ROWS:
         times = []
-        for _ in range(REPEATS):
+        for _ in range(1 if row in ONCE else REPEATS):
             start = time.perf_counter()
             cycle = plan_cycle(robot, pick, place, LIFT, OBJECT_MASS, BUDGET, row)
             times.append(time.perf_counter() - start)

@@ -7,7 +7,7 @@ from delta_balance.planning.arch import Arch, CornerPath, make_arch
 from delta_balance.planning.com_arch import (arch_corridor, com_arch, Corridor,
                                              CORRIDOR_TOLERANCE, knot_integrals)
 from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, frame_force, FRAME_MARGIN,
-                                               LIFT, OBJECT_MASS, plan_cycle, standard_cycle)
+                                               LIFT, OBJECT_MASS, standard_cycle)
 from delta_balance.planning.planner import check_limits
 from delta_balance.planning.shaped_arch import shaped_arch
 from delta_balance.planning.topp import time_optimal_plan
@@ -16,8 +16,8 @@ import pytest
 
 
 @pytest.fixture(scope='module')
-def cycle(robot):
-    return plan_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET, 'com_arch')
+def cycle(com_arch_cycle):
+    return com_arch_cycle
 
 
 def test_the_knots_integrate_to_the_closed_form():

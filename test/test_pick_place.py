@@ -10,9 +10,11 @@ from delta_balance.model.frame_response import modal_response
 from delta_balance.planning.arch import CornerPath, distance_to_polyline, make_arch
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.paper import PAPER_MOVE
-from delta_balance.planning.pick_place import (BUDGET_TOLERANCE, frame_force, FRAME_MARGIN,
-                                               FRAME_ROWS, frame_settling, no_settling, plan_arch,
-                                               plan_cycle, ROWS, Settling, within_frame_budget)
+from delta_balance.planning.pick_place import (BUDGET, BUDGET_TOLERANCE, frame_force,
+                                               FRAME_MARGIN, FRAME_ROWS, frame_settling,
+                                               LIFT as STANDARD_LIFT, no_settling, OBJECT_MASS,
+                                               plan_arch, plan_cycle, ROWS, Settling,
+                                               standard_cycle, within_frame_budget)
 from delta_balance.planning.shaped_rows import shaped_modes
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
@@ -31,8 +33,12 @@ def ends(robot):
 
 
 @pytest.fixture(scope='module')
-def cycles(robot, ends):
-    return {row: plan_cycle(robot, *ends, LIFT, OBJECT, FORCE, row) for row in ROWS}
+def cycles(robot, ends, com_arch_cycle):
+    """Plan every row's standard cycle; com_arch's is the session's (the same cycle)."""
+    assert np.allclose(ends, standard_cycle(robot)) and (LIFT, OBJECT, FORCE) == (
+        STANDARD_LIFT, OBJECT_MASS, BUDGET)
+    return {row: com_arch_cycle if row == 'com_arch' else plan_cycle(
+        robot, *ends, LIFT, OBJECT, FORCE, row) for row in ROWS}
 
 
 def bangbang_duration(plan, force=FORCE):
