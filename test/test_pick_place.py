@@ -335,7 +335,10 @@ def test_the_cycle_command(capsys):
     from delta_balance.cli import main
 
     assert main(['cycle', '--profiles', 'com_bangbang,blended', '--json']) in (0, None)
-    table = json.loads(capsys.readouterr().out)
+    printed = capsys.readouterr()
+    table = json.loads(printed.out)
+    assert printed.err.splitlines() == ['planning com_bangbang (1/2)...',
+                                        'planning blended (2/2)...']  # a row may take minutes
     assert [row['profile'] for row in table] == ['com_bangbang', 'blended']
     assert table[1]['cycle_time'] < table[0]['cycle_time']
     for row in table:

@@ -66,9 +66,12 @@ def run(args):
     pick = pick if args.pick is None else args.pick
     place = place if args.place is None else args.place
     names = ROWS if args.profiles is None else args.profiles
-    cycles = [plan_cycle(robot, pick, place, args.lift, args.object_mass,
-                         args.max_shaking_force, row=name, dwell=args.dwell, rate=args.rate,
-                         clearance=args.clearance) for name in names]
+    cycles = []
+    for index, name in enumerate(names):  # a row can take minutes (com_arch's LPs)
+        print(f'planning {name} ({index + 1}/{len(names)})...', file=sys.stderr, flush=True)
+        cycles.append(plan_cycle(robot, pick, place, args.lift, args.object_mass,
+                                 args.max_shaking_force, row=name, dwell=args.dwell,
+                                 rate=args.rate, clearance=args.clearance))
     table = [{**cycle.summary(), 'shaped_modes': shaped_modes(cycle)} for cycle in cycles]
     if args.sim:
         from delta_balance.sim.pick_place import simulate_cycle
