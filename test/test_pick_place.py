@@ -11,32 +11,27 @@ from delta_balance.planning.arch import CornerPath, distance_to_polyline, make_a
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.paper import PAPER_MOVE
 from delta_balance.planning.pick_place import (BUDGET, BUDGET_TOLERANCE, frame_force,
-                                               FRAME_MARGIN, FRAME_ROWS, frame_settling,
-                                               LIFT as STANDARD_LIFT, no_settling, OBJECT_MASS,
-                                               plan_arch, plan_cycle, ROWS, Settling,
-                                               standard_cycle, within_frame_budget)
+                                               FRAME_MARGIN, FRAME_ROWS, frame_settling, LIFT,
+                                               no_settling, OBJECT_MASS, plan_arch, plan_cycle,
+                                               ROWS, Settling, standard_cycle,
+                                               within_frame_budget)
 from delta_balance.planning.shaped_rows import shaped_modes
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
 import pytest
 
-FORCE = 1000.0
-LIFT = 0.025
-OBJECT = 2.0
+FORCE, OBJECT = BUDGET, OBJECT_MASS  # the standard cycle's: 1,000 N, 2 kg
 
 
 @pytest.fixture(scope='module')
 def ends(robot):
     """Pick and place of the standard cycle: 305 mm apart at home height, about home."""
-    across = np.array([0.1525, 0.0, 0.0])
-    return robot.home - across, robot.home + across
+    return standard_cycle(robot)
 
 
 @pytest.fixture(scope='module')
 def cycles(robot, ends, com_arch_cycle):
     """Plan every row's standard cycle; com_arch's is the session's (the same cycle)."""
-    assert np.allclose(ends, standard_cycle(robot)) and (LIFT, OBJECT, FORCE) == (
-        STANDARD_LIFT, OBJECT_MASS, BUDGET)
     return {row: com_arch_cycle if row == 'com_arch' else plan_cycle(
         robot, *ends, LIFT, OBJECT, FORCE, row) for row in ROWS}
 
