@@ -25,7 +25,7 @@ from delta_balance.model.kinematics import inverse_kinematics, joint_jacobian, l
 from delta_balance.model.mass_model import centre_of_mass, com_jacobian, PointMasses
 from delta_balance.planning.planner import follow_com, plan_platform_path
 from delta_balance.planning.sampling import PlanningError, sample_times
-from delta_balance.planning.shaped import BAND_DENSITY, CHECK_SLACK, on_rest
+from delta_balance.planning.shaped import BAND_DENSITY, CHECK_SLACK, on_rest, POLYGON_SIDES
 from delta_balance.planning.shaped_arch import (band_cuts, BAND_MARGIN, band_rows, blas_pools,
                                                 complex_product, dense_rows, FORCE_CUT_TOLERANCE,
                                                 FRAME_MARGIN, limit_factor, load_lp,
@@ -51,6 +51,8 @@ GATE_RANGE = (0.0, 0.5)
 """The fractions of the arch's duration searched for the end of the lift column, t1 / T."""
 GATE_STEPS = 8
 """Golden-section steps of the gate search."""
+ROW_TOLERANCE = 1e-9
+"""A held-back row broken by more than this (its own units) joins the LP's working set."""
 INITIAL_ROW_STEP = 4
 """The LP's first force and corridor rows are on a grid this many times finer than the knots."""
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
@@ -241,8 +243,13 @@ class _Model:
     checked: list
 
 
+def _row_counts(cuts):
+    """Return how many LP rows each cut has: a row a point, or POLYGON_SIDES a frequency."""
+    return [len(cut[2]) * POLYGON_SIDES if cut[0] == 'band' else len(cut[1]) for cut in cuts]
+
+
 class _ArchLP:
-    """The LP of one arch through ``corridor`` at a budget (N), its cuts and its basis."""
+    """The LP of one arch through ``corridor`` at a budget (N), its cuts and its working set."""
 
     def __init__(self, robot, corridor, payload, budget, tolerance, rate, ringing, gate):
         self.robot, self.frame, self.rate, self.ringing = robot, robot.frame, rate, ringing
@@ -268,7 +275,7 @@ class _ArchLP:
         self.highs.setOptionValue('output_flag', False)
         self.highs.setOptionValue('presolve', 'off')
         self.highs.setOptionValue('threads', 1)
-        self.basis = None
+        self.active = None
 
     def use_gate(self, gate):
         """
@@ -284,7 +291,7 @@ class _ArchLP:
         self.cuts = [cut for cut in self.cuts if cut[0] == 'band'] + [
             ('force', np.repeat(tau, len(directions)), np.tile(directions, (len(tau), 1)), None),
             ('corridor', *self.corridor.walls(self.corridor.windows(tau, gate), tau))]
-        self.basis = None
+        self.active = None
 
     def model(self, duration):
         """Return the arch's linear maps at ``duration`` s."""
@@ -326,12 +333,22 @@ class _ArchLP:
                       kinematics, rest, reaction, free, tool, offset, bands, residuals, checked)
 
     def solve(self, durations):
-        """Return the least peak of the force on the frame in ``durations`` (1,) s, or None."""
+        """
+        Return the least peak of the force on the frame in ``durations`` (1,) s, or None.
+
+        The LP holds a working set of the cuts' rows: every row at the first solve, then
+        the rows binding at the last solution (a vertex binds about one row a knot value).
+        Each round adds the rows of the new cuts and the held-back rows that the solution
+        breaks, until the exact figures need no new cut.
+        """
         model = self.model(float(durations[0]))
-        self._load(model)
+        pool, upper = self._pool(model, self.cuts)
+        working = np.arange(len(pool)) if self.active is None else self.active
+        self._load(model, pool[working], upper[working])
         for _ in range(MAX_ROUNDS):
             values, peak = self._run(model.rest)
             if values is None:
+                self.active = None
                 return None
             force = model.reaction @ values + model.free
             tool = model.tool @ values + model.tool_offset
@@ -346,12 +363,56 @@ class _ArchLP:
             if len(corridor[0]):
                 self.cuts.append(('corridor', *corridor))
             if len(self.cuts) == known:
+                self.active = working[self._binding(len(model.rest))]
                 return self._solution(model, durations, values, norms, tool)
-            for cut in self.cuts[known:]:
-                block, upper = self._rows(model, cut)
-                self.highs.addRows(len(block), np.full(len(block), -highspy.kHighsInf), upper,
-                                   block.size, *dense_rows(block))
+            held = np.setdiff1d(np.arange(len(pool)), working)
+            held = held[pool[held] @ np.r_[values, peak] > upper[held] + ROW_TOLERANCE]
+            new, new_upper = self._pool(model, self.cuts[known:])
+            added = np.r_[held, len(pool) + np.arange(len(new))].astype(int)
+            pool, upper = np.vstack([pool, new]), np.r_[upper, new_upper]
+            working = np.r_[working, added]
+            self.highs.addRows(len(added), np.full(len(added), -highspy.kHighsInf),
+                               upper[added], pool[added].size, *dense_rows(pool[added]))
+        self.active = None
         return None
+
+    def binding_cuts(self):
+        """
+        Return the force and band cuts of the last solution's binding rows, or [].
+
+        They hold whatever the corridor, so they start the next arch alike as its working set.
+        """
+        if self.active is None:
+            return []
+        counts = _row_counts(self.cuts)
+        owners = np.repeat(np.arange(len(self.cuts)), counts)
+        starts = np.r_[0, np.cumsum(counts)[:-1]]
+        kept = []
+        for index in np.unique(owners[self.active]):
+            kind, first, second, third = self.cuts[index]
+            rows = self.active[owners[self.active] == index] - starts[index]
+            if kind == 'force':
+                kept.append((kind, first[rows], second[rows], third))
+            elif kind == 'band':
+                kept.append((kind, first, second[np.unique(rows // POLYGON_SIDES)], third))
+        return kept
+
+    def carry(self, cuts):
+        """Start the working set with ``cuts`` (binding_cuts of an arch alike), its rows all in."""
+        start = sum(_row_counts(self.cuts))
+        self.cuts += cuts
+        self.active = start + np.arange(sum(_row_counts(cuts)))
+
+    def _pool(self, model, cuts):
+        """Return the rows of ``cuts`` at the duration of ``model``, stacked, and their bounds."""
+        blocks = [self._rows(model, cut) for cut in cuts]
+        return (np.vstack([block for block, _ in blocks]),
+                np.concatenate([upper for _, upper in blocks]))
+
+    def _binding(self, equalities):
+        """Return which inequality rows of the LP just solved bind (are not basic)."""
+        status = np.array([int(row) for row in self.highs.getBasis().row_status[equalities:]])
+        return status != int(highspy.HighsBasisStatus.kBasic)
 
     def _solution(self, model, durations, values, norms, tool):
         """Follow the LP's CoM with the platform, and keep it as the next linearisation's."""
@@ -381,17 +442,15 @@ class _ArchLP:
                                  np.zeros((len(samples), 1))]),
                 1e3 * (third - np.einsum('rd,rd->r', second, model.tool_offset[samples])))
 
-    def _load(self, model):
-        """Pass the LP of every cut so far to HiGHS, with the basis of the last solve."""
-        blocks = [self._rows(model, cut) for cut in self.cuts]
+    def _load(self, model, rows, upper):
+        """Pass HiGHS the LP of the rest equalities and ``rows`` (<= ``upper``), cold."""
         rest = np.hstack([model.rest, np.zeros((len(model.rest), 1))])
-        matrix = np.vstack([rest] + [block for block, _ in blocks])
-        load_lp(self.highs, matrix, np.r_[np.zeros(self.count), 1.0], 1, self.rest_values,
-                np.concatenate([upper for _, upper in blocks]), self.basis)
+        load_lp(self.highs, np.vstack([rest, rows]), np.r_[np.zeros(self.count), 1.0], 1,
+                self.rest_values, upper, None)
 
     def _run(self, rest):
         """Solve the LP as it stands: the knot values exactly at rest, and the peak."""
-        x, self.basis = run_lp(self.highs)
+        x, _ = run_lp(self.highs)
         if x is None:
             return None, None
         return on_rest(x[:self.count], rest, self.rest_values), x[self.count]
@@ -403,6 +462,10 @@ The gate searched for the last arch of each payload, lift and mount (a frame or 
 next arch alike takes it unsearched, as a cell plans arches alike one after another (a
 bounded set of keys).  Any gate is feasible; only the least duration depends on it.
 """
+
+
+_LAST_CUTS = {}
+"""The binding force and band cuts of the last arch of each key of _LAST_GATES."""
 
 
 def _gate(problem):
@@ -466,6 +529,7 @@ def _com_arch(robot, corridor, payload, max_frame_force, rate, ringing, gate):
         _gate(problem)
         _LAST_GATES[key] = problem.gate
     gate = problem.gate
+    problem.carry(_LAST_CUTS.get(key, []))
     for _ in range(MAX_TIGHTENINGS):
         solution = shortest_durations(problem, lowest)
         for _ in range(SLP_ROUNDS):
@@ -498,6 +562,7 @@ def _com_arch(robot, corridor, payload, max_frame_force, rate, ringing, gate):
                                        ringing)
         if worst <= tolerance * (1.0 + CHECK_SLACK) and \
                 peak <= max_frame_force * (1.0 + FRAME_MARGIN):
+            _LAST_CUTS[key] = problem.binding_cuts()
             return plan
         if frame is not None:
             problem.tolerance *= min(1.0, frame.residual_tolerance / worst)
