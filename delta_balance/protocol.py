@@ -8,6 +8,9 @@ Statuses are diagnostic_msgs/DiagnosticArray of one DiagnosticStatus whose ``nam
 and read by the functions at the end.
 """
 
+from array import array
+import hashlib
+
 import numpy as np
 
 NAMESPACE = '/delta'
@@ -73,6 +76,8 @@ class Key:
     """Status keys that more than one party reads."""
 
     TRAJECTORY_ID = 'trajectory_id'
+    # The planner's ``planned`` and the sim's statuses of a trajectory: its trajectory_digest
+    TRAJECTORY_DIGEST = 'trajectory_digest'
     TRANSIENT = 'transient'      # a refusal that the same request may pass later
     PROFILE = 'profile'
     PAYLOAD = 'payload'
@@ -141,6 +146,26 @@ def status_values(status):
 def status_dict(status):
     """Return a DiagnosticStatus as a dict: its key/values, ``message`` and ``level``."""
     return dict(status_values(status), message=status.message, level=status.level)
+
+
+def trajectory_digest(trajectory):
+    """
+    Name a JointTrajectory by what it commands: a digest of its stamp, joints, times, positions.
+
+    The planner's ``planned`` status of a trajectory and the sim's ``accepted``, ``executing``
+    and ``done`` of it carry it, so that a move is matched to its plan whichever of their
+    statuses comes first.  It takes an rclpy message or anything with its fields.
+    """
+    stamp = trajectory.header.stamp
+    times, positions = array('q'), array('d')
+    for point in trajectory.points:
+        times.extend((point.time_from_start.sec, point.time_from_start.nanosec))
+        positions.extend(point.positions)
+    digest = hashlib.blake2b(repr((stamp.sec, stamp.nanosec, list(trajectory.joint_names)))
+                             .encode(), digest_size=8)
+    digest.update(times.tobytes())
+    digest.update(positions.tobytes())
+    return digest.hexdigest()
 
 
 def stamp_seconds(stamp):

@@ -105,22 +105,29 @@ class Rig(Node):
         self.count(publisher)
 
     def play_move(self, plan, trajectory_id, wrench, joints):
-        """Play the planner's status, then the sim's: accepted, executing, samples, done."""
-        self.publish_status(self.planner_status, START - 1.0, 'delta_balance/planner',
+        """
+        Play a move as the sim and the planner: accepted, executing, samples, done.
+
+        The planner's status of its trajectory comes after the sim's ``accepted``, as it
+        may, since the planner publishes it after the trajectory.
+        """
+        digest = f'{trajectory_id:016x}'  # its trajectory, as protocol.trajectory_digest names it
+        self.publish_status(self.sim_status, START - 0.5, 'delta_balance/sim', 'accepted',
+                            trajectory_id=trajectory_id, trajectory_digest=digest)
+        self.publish_status(self.planner_status, START - 0.5, 'delta_balance/planner',
                             'planned', profile=plan.profile, payload=plan.payload,
-                            **PREDICTED)
+                            trajectory_digest=digest, **PREDICTED)
         # Acknowledged: the monitor has discovered this node's endpoints, the best-effort
         # streams' too, so that their samples are not lost to a reader still matching.
-        assert self.planner_status.wait_for_all_acked(RclpyDuration(seconds=TIMEOUT))
-        self.publish_status(self.sim_status, START - 0.5, 'delta_balance/sim', 'accepted',
-                            trajectory_id=trajectory_id)
+        for publisher in (self.sim_status, self.planner_status):
+            assert publisher.wait_for_all_acked(RclpyDuration(seconds=TIMEOUT))
         rest = int(np.sum(wrench.stamp < START))
         self.publish_samples(wrench, joints, range(rest))
         self.publish_status(self.sim_status, START, 'delta_balance/sim', 'executing',
-                            trajectory_id=trajectory_id)
+                            trajectory_id=trajectory_id, trajectory_digest=digest)
         self.publish_samples(wrench, joints, range(rest, len(wrench.stamp)))
         self.publish_status(self.sim_status, START + plan.duration, 'delta_balance/sim',
-                            'done', trajectory_id=trajectory_id)
+                            'done', trajectory_id=trajectory_id, trajectory_digest=digest)
 
 
 def metrics_of(array):

@@ -61,8 +61,10 @@ def record_moves(path, robot, moves, storage='mcap'):
     """
     Record a robot at rest at home whose base feels a half-sine shaking in each move.
 
-    ``moves`` are (profile, payload); each lasts 0.101 s after 0.2 s of rest.  Joint
-    states are listed in reverse order, as nothing obliges a publisher to use ours.
+    ``moves`` are (profile, payload); each lasts 0.101 s after 0.2 s of rest.  The planner's
+    status of each comes after the sim's ``executing`` (it follows its trajectory, which the
+    sim may answer first).  Joint states are listed in reverse order, as nothing obliges a
+    publisher to use ours.
     """
     home = np.array([-0.9128653, -0.9128653, -0.9128653])
     names = robot.joint_names[::-1]
@@ -76,19 +78,21 @@ def record_moves(path, robot, moves, storage='mcap'):
         for number, (profile, payload) in enumerate(moves, start=1):
             weight = PointMasses.of(robot, payload).weight * GRAVITY
             _, static_moment = static_model_wrench(robot, payload, home)
-            write('/delta/planner/status', DIAGNOSTICS, status_cdr(
-                stamp, PLANNER, 'planned', profile=profile, payload=payload,
-                predicted_peak_force=AMPLITUDES[profile] + 1.0,
-                predicted_peak_moment=AMPLITUDES[profile] + 2.0))
-            write('/delta/sim/status', DIAGNOSTICS,
-                  status_cdr(stamp, SIM, 'accepted', trajectory_id=number))
+            digest = f'{number:016x}'  # each move's trajectory, as trajectory_digest names it
+            write('/delta/sim/status', DIAGNOSTICS, status_cdr(
+                stamp, SIM, 'accepted', trajectory_id=number, trajectory_digest=digest))
             for k in range(301):
                 t = stamp + k / RATE
                 phase = (k - 200) / 100.0  # 0 .. 1 during the move
                 shaking = AMPLITUDES[profile] * np.sin(np.pi * phase) if 0 <= phase <= 1 else 0.0
                 if k == 200:
                     write('/delta/sim/status', DIAGNOSTICS, status_cdr(
-                        t, SIM, 'executing', trajectory_id=number))
+                        t, SIM, 'executing', trajectory_id=number, trajectory_digest=digest))
+                    write('/delta/planner/status', DIAGNOSTICS, status_cdr(
+                        t, PLANNER, 'planned', profile=profile, payload=payload,
+                        predicted_peak_force=AMPLITUDES[profile] + 1.0,
+                        predicted_peak_moment=AMPLITUDES[profile] + 2.0,
+                        trajectory_digest=digest))
                 write('/delta/base_wrench', WRENCH, wrench_cdr(
                     t, weight + [shaking, 0.0, 0.0], static_moment + [0.0, shaking, 0.0]))
                 write('/delta/joint_states', JOINTS, joints_cdr(t, names, home))
@@ -118,8 +122,8 @@ def test_a_recorded_bag_reads_back_with_its_series_and_counts(tmp_path, robot, s
     np.testing.assert_allclose(contents.joints.positions, -0.9128653)
     assert contents.wrench.force[250, 0] == pytest.approx(AMPLITUDES['com_bangbang'])
     assert [(s.name, s.message) for s in contents.statuses] == [
-        (PLANNER, 'planned'), (SIM, 'accepted'), (SIM, 'executing'), (SIM, 'done')]
-    assert contents.statuses[0].values['profile'] == 'com_bangbang'
+        (SIM, 'accepted'), (SIM, 'executing'), (PLANNER, 'planned'), (SIM, 'done')]
+    assert contents.statuses[2].values['profile'] == 'com_bangbang'
     with Reader(tmp_path / 'bag') as reader:  # plain rosbags: types and definitions stored
         types = {c.topic: c.msgtype for c in reader.connections}
         assert types['/delta/base_wrench'] == WRENCH

@@ -117,9 +117,11 @@ def status(receive_time, name, message, stamp=0.0, level=0, **values):
                   message=message, values={key: str(value) for key, value in values.items()})
 
 
-def plan_status(receive_time, profile, payload, force):
+def plan_status(receive_time, profile, payload, force, digest, **values):
+    """Return the planner's status of the trajectory of ``digest``."""
     return status(receive_time, PLANNER, 'planned', profile=profile, payload=payload,
-                  predicted_peak_force=force, predicted_peak_moment=force / 2)
+                  predicted_peak_force=force, predicted_peak_moment=force / 2,
+                  trajectory_digest=digest, **values)
 
 
 def feed(segmenter, events):
@@ -145,15 +147,16 @@ def offline(events):
     return segment_moves(statuses, wrench)
 
 
-def test_a_move_takes_the_plan_its_trajectory_was_accepted_with():
+def test_a_move_takes_the_plan_of_its_trajectory_digest():
     events = (samples(1.0, 1.5)
-              + [plan_status(101.5, 'com_bangbang', 4.0, 1888.0),
-                 status(101.5, SIM, 'accepted', trajectory_id=1),
-                 plan_status(101.6, 'platform_quintic', 0.0, 2186.0),  # refused: busy
+              + [plan_status(101.5, 'com_bangbang', 4.0, 1888.0, 'a'),
+                 status(101.5, SIM, 'accepted', trajectory_id=1, trajectory_digest='a'),
+                 plan_status(101.6, 'platform_quintic', 0.0, 2186.0, 'b'),  # the sim is busy
                  status(101.6, SIM, 'rejected', level=2, trajectory_id=2, reason='busy'),
-                 status(101.6, SIM, 'executing', stamp=1.6, trajectory_id=1)]
+                 status(101.6, SIM, 'executing', stamp=1.6, trajectory_id=1,
+                        trajectory_digest='a')]
               + samples(1.501, 1.8)
-              + [status(101.8, SIM, 'done', stamp=1.73, trajectory_id=1)])
+              + [status(101.8, SIM, 'done', stamp=1.73, trajectory_id=1, trajectory_digest='a')])
     moves = feed(MoveSegmenter(), events)
     assert moves == [ExecutedMove(trajectory_id='1', start=1.6, end=1.73,
                                   profile='com_bangbang', payload=4.0,
@@ -161,29 +164,83 @@ def test_a_move_takes_the_plan_its_trajectory_was_accepted_with():
     assert offline(events) == moves
 
 
-def test_queued_moves_take_their_plans_by_stamp_whatever_the_order_of_the_statuses():
+def test_a_move_whose_plan_comes_after_the_sims_answers_takes_it():
+    """
+    The planner publishes a trajectory, then its status: the sim may answer first.
+
+    Each move takes the status of its own trajectory: not the one received last before it
+    (the move before's), nor an earlier one of the same trajectory (platform_quintic does
+    not depend on the payload; the sim rejected that one).
+    """
+    def move(first_stamp, number, digest, late_plan):
+        start, end = first_stamp + 0.1, first_stamp + 0.2
+        return (samples(first_stamp, start)
+                + [status(100.0 + start, SIM, 'accepted', trajectory_id=number,
+                          trajectory_digest=digest),
+                   status(100.0 + start, SIM, 'executing', stamp=start, trajectory_id=number,
+                          trajectory_digest=digest),
+                   late_plan]
+                + samples(start + 0.001, end)
+                + [status(100.0 + end, SIM, 'done', stamp=end, trajectory_id=number,
+                          trajectory_digest=digest)])
+
+    events = ([plan_status(101.0, 'platform_quintic', 0.0, 2186.0, 'out')]
+              + samples(1.0, 1.05)
+              + [status(101.05, SIM, 'executing', stamp=1.05, trajectory_id=1,
+                        trajectory_digest='out')]
+              + samples(1.051, 1.15)
+              + [status(101.15, SIM, 'done', stamp=1.15, trajectory_id=1,
+                        trajectory_digest='out')]
+              + move(1.2, 2, 'back', plan_status(101.3, 'com_bangbang', 4.0, 1888.0, 'back'))
+              + [plan_status(101.45, 'platform_quintic', 0.0, 2186.0, 'out'),
+                 status(101.45, SIM, 'rejected', level=2, trajectory_id=3, reason='busy')]
+              + move(1.5, 4, 'out', plan_status(101.6, 'platform_quintic', 4.0, 2500.0, 'out')))
+    moves = feed(MoveSegmenter(), events)
+    assert [(move.trajectory_id, move.profile, move.payload, move.predicted_peak_force,
+             move.interrupted) for move in moves] == [
+        ('1', 'platform_quintic', 0.0, 2186.0, False), ('2', 'com_bangbang', 4.0, 1888.0, False),
+        ('4', 'platform_quintic', 4.0, 2500.0, False)]
+    assert offline(events) == moves
+
+
+def test_a_move_without_a_plan_of_its_trajectory_is_unknown():
+    """A trajectory the planner did not send (a plan of another is not its plan)."""
+    events = (samples(1.0, 1.2) + [plan_status(101.0, 'com_bangbang', 4.0, 1888.0, 'a'),
+                                   status(101.2, SIM, 'executing', stamp=1.2, trajectory_id=1,
+                                          trajectory_digest='b')]
+              + samples(1.201, 1.3)
+              + [status(101.3, SIM, 'done', stamp=1.3, trajectory_id=1, trajectory_digest='b')])
+    (move,) = feed(MoveSegmenter(), events)
+    assert (move.profile, move.payload, math.isnan(move.predicted_peak_force)) == \
+        ('unknown', 0.0, True)
+
+
+def test_queued_moves_take_their_plans_by_digest_whatever_the_order_of_the_statuses():
     """
     A cycle's moves are planned, sent and accepted before the first one runs.
 
     The sim accepts the second while the first runs (queued, no interruption), and its
-    ``accepted`` may come before the planner's status of that move: the stamps match them.
+    ``accepted`` may come before the planner's status of that move: the digests match them.
     """
-    def planned(receive_time, payload, start_time):
-        return status(receive_time, PLANNER, 'planned', profile='com_shaped', payload=payload,
-                      predicted_peak_force=1000.0 + payload, predicted_peak_moment=1.0,
-                      start_time=start_time)
+    def planned(receive_time, payload, digest, start_time):
+        return plan_status(receive_time, 'com_shaped', payload, 1000.0 + payload, digest,
+                           start_time=start_time)
 
     events = (samples(1.0, 1.2)
-              + [planned(101.2, 0.0, 1.3),
-                 status(101.2, SIM, 'accepted', trajectory_id=1, start_time=1.3),
-                 status(101.21, SIM, 'accepted', trajectory_id=2, start_time=1.6),
-                 planned(101.22, 2.0, 1.6),  # after the sim's answer to it
+              + [planned(101.2, 0.0, 'pick', 1.3),
+                 status(101.2, SIM, 'accepted', trajectory_id=1, start_time=1.3,
+                        trajectory_digest='pick'),
+                 status(101.21, SIM, 'accepted', trajectory_id=2, start_time=1.6,
+                        trajectory_digest='place'),
+                 planned(101.22, 2.0, 'place', 1.6),  # after the sim's answer to it
                  status(101.22, PLANNER, 'queued', cycle_id=1, payload=0.0)]
               + samples(1.201, 1.3)
-              + [status(101.3, SIM, 'executing', stamp=1.3, trajectory_id=1)]
+              + [status(101.3, SIM, 'executing', stamp=1.3, trajectory_id=1,
+                        trajectory_digest='pick')]
               + samples(1.301, 1.5) + [status(101.5, SIM, 'done', stamp=1.5, trajectory_id=1)]
               + samples(1.501, 1.6)
-              + [status(101.6, SIM, 'executing', stamp=1.6, trajectory_id=2)]
+              + [status(101.6, SIM, 'executing', stamp=1.6, trajectory_id=2,
+                        trajectory_digest='place')]
               + samples(1.601, 1.8) + [status(101.8, SIM, 'done', stamp=1.8, trajectory_id=2)])
     moves = feed(MoveSegmenter(), events)
     assert [(move.trajectory_id, move.payload, move.predicted_peak_force, move.interrupted)
@@ -218,9 +275,10 @@ def test_a_silent_sim_interrupts_the_move_at_its_last_sample():
 def test_a_sim_silent_from_the_start_of_a_move_gives_well_formed_figures(robot):
     # The sim dies right after `executing`: none of the move's samples reach the monitor.
     segmenter = MoveSegmenter(silence_timeout=2.0)
-    events = samples(1.0, 1.2) + [plan_status(101.2, 'com_bangbang', 0.0, 1513.5),
+    events = samples(1.0, 1.2) + [plan_status(101.2, 'com_bangbang', 0.0, 1513.5, 'a'),
                                   status(101.2, SIM, 'accepted', trajectory_id=3),
-                                  status(101.2, SIM, 'executing', stamp=1.2, trajectory_id=3)]
+                                  status(101.2, SIM, 'executing', stamp=1.2, trajectory_id=3,
+                                         trajectory_digest='a')]
     assert feed(segmenter, events) == []
     (move,) = segmenter.check_silence(101.2 + 2.1)
     assert (move.trajectory_id, move.interrupted, move.start, move.end) == ('3', True, 1.2, 1.2)

@@ -37,6 +37,7 @@ pytestmark = pytest.mark.integration
 
 TIMEOUT = 60.0  # s for any one answer, on a loaded machine
 OK_KEYS = {'goal_id', 'profile', 'duration', 'payload', 'start', 'goal', 'points',
+           'trajectory_digest',
            'predicted_peak_force', 'predicted_peak_moment', 'baseline_profile',
            'baseline_predicted_peak_force', 'baseline_predicted_peak_moment'} | {
     f'{who}predicted_frame_{figure}' for who in ('', 'baseline_')
@@ -193,6 +194,7 @@ def test_a_goal_becomes_a_trajectory_as_joint_trajectory_controller_takes_it(cel
     assert (status['level'], status['message']) == (DiagnosticStatus.OK, 'planned')
     assert set(status) - {'level', 'message'} == OK_KEYS
     trajectory = cell.last_trajectory(1)
+    assert status['trajectory_digest'] == protocol.trajectory_digest(trajectory)
     assert trajectory.joint_names == list(robot.joint_names)
     assert (trajectory.header.stamp.sec, trajectory.header.stamp.nanosec) == (0, 0)  # now
     times = times_of(trajectory)
@@ -495,3 +497,15 @@ def test_cycles_are_stamped_and_chained_by_the_sim_s_clock(cell, robot):
     set_sim_clock(second_start + second_duration + 0.01)  # the queued moves have run
     third_start, _ = request()
     assert third_start == pytest.approx(second_start + second_duration + 0.11, abs=1e-6)
+
+    # Each move's status names its trajectory (the same cycle again, stamped anew: another)
+    def statuses(message):
+        return [protocol.status_values(status) for array in cell.statuses
+                for status in array.status if status.message == message]
+    moves = sum(int(values['moves']) for values in statuses('queued'))
+    cell.spin_until(lambda: len(statuses('planned')) == len(cell.trajectories) == moves,
+                    'every move and its status')
+    digests = [values['trajectory_digest'] for values in statuses('planned')]
+    assert digests == [protocol.trajectory_digest(trajectory)
+                       for trajectory in cell.trajectories]
+    assert len(set(digests)) == moves

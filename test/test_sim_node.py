@@ -40,14 +40,18 @@ FLOOD = 500  # trajectories in the burst of the flood test
 
 def test_executes_a_planned_move_to_its_end(make_probe, paper_plan):
     probe = make_probe()
-    accepted = probe.send(plan_message(paper_plan))
+    message = plan_message(paper_plan)
+    accepted = probe.send(message)
     assert (accepted['message'], accepted['level']) == ('accepted', DiagnosticStatus.OK)
     assert accepted['name'] == 'delta_balance/sim'
     assert float(accepted['duration']) == pytest.approx(paper_plan.duration)
     trajectory_id = accepted['trajectory_id']
     done = probe.status(trajectory_id, 'done')
-    assert [status['message'] for status in probe.statuses
-            if status['trajectory_id'] == trajectory_id] == ['accepted', 'executing', 'done']
+    statuses = [status for status in probe.statuses if status['trajectory_id'] == trajectory_id]
+    assert [status['message'] for status in statuses] == ['accepted', 'executing', 'done']
+    # each names the trajectory as the planner's status of it does
+    assert {status[protocol.Key.TRAJECTORY_DIGEST] for status in statuses} == \
+        {protocol.trajectory_digest(message)}
     assert done['saturated'] == 'false'
     # The servo follows within a step unless its torque saturates, which it does not here.
     assert 0.0 <= float(done['max_tracking_error']) < 1e-6, done

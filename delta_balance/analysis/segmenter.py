@@ -4,9 +4,11 @@ Cut the stream of statuses and wrench samples into executed moves (no ROS).
 A move runs from the simulator's ``executing`` status to its ``done``; it is *interrupted*
 when the simulator goes silent (no wrench for :data:`SILENCE_TIMEOUT`), restarts (its time
 stamps jump back, or it starts another trajectory), or the data end first.  Each move takes
-the profile, payload and predictions of its planner ``planned`` status: the one with the
-same ``start_time`` stamp for a future-stamped trajectory (cycles queue several; matched
-when it starts executing), else the latest received before the simulator accepted it.
+the profile, payload and predictions of the planner ``planned`` status of its trajectory,
+the one with the trajectory digest that the simulator's ``executing`` carries: the latest
+received before the move ends, since the planner publishes a trajectory, then its status,
+and the simulator answers the trajectory meanwhile.  A move with no such status is
+``unknown``.
 The monitor feeds it live, ``segment_moves`` from a bag, in the same order.
 """
 
@@ -18,6 +20,9 @@ from delta_balance.analysis.records import ExecutedMove
 from delta_balance.protocol import Event, Key, Source
 
 SILENCE_TIMEOUT = 2.0  # s without a wrench sample during a move: the simulator is gone
+# Planner statuses kept until their trajectory executes, the oldest dropped first: as many
+# as the planner keeps for a monitor that matched late (and for moves the sim rejected).
+PLANS_KEPT = 100
 
 
 class MoveSegmenter:
@@ -31,11 +36,9 @@ class MoveSegmenter:
 
     def __init__(self, silence_timeout=SILENCE_TIMEOUT):
         self.silence_timeout = silence_timeout
-        self._plan = {}  # values of the latest planner OK status
-        self._stamped_plans = {}  # start_time text -> values, of future-stamped moves
-        # trajectory id -> (its start_time stamp text, the latest plan when it was accepted)
-        self._accepted = {}
+        self._plans = {}  # trajectory digest -> values of its planned status, not yet executed
         self._active = None  # the ExecutedMove being executed, its end still unknown
+        self._active_digest = None  # its trajectory's digest
         self._started = -math.inf  # when its executing status came
         self._last_receive = self._last_stamp = -math.inf
         self._epoch = self._rest_start = -math.inf
@@ -48,9 +51,7 @@ class MoveSegmenter:
     def on_status(self, status):
         ended = self.check_silence(status.receive_time)
         if status.name == Source.PLANNER and status.message == Event.PLANNED:
-            self._plan = status.values
-            if Key.START_TIME in status.values:
-                self._stamped_plans[status.values[Key.START_TIME]] = status.values
+            self._take_plan(status.values)
         if status.name != Source.SIM:
             return ended
         trajectory = status.values.get(Key.TRAJECTORY_ID, '')
@@ -58,27 +59,30 @@ class MoveSegmenter:
         if status.message == Event.EXECUTING and self._active is not None \
                 and self._active.trajectory_id != trajectory:
             ended += self._interrupt()
-        if status.message == Event.ACCEPTED:
-            self._accepted[trajectory] = (status.values.get(Key.START_TIME), self._plan)
-        elif status.message == Event.REJECTED:
-            self._accepted.pop(trajectory, None)
-        elif status.message == Event.EXECUTING and self._active is None:
-            # by its stamp when it has one: by then its plan has come, whatever the order of
-            # the planner's and the simulator's statuses at acceptance
-            start_time, plan = self._accepted.pop(trajectory, (None, self._plan))
-            plan = self._stamped_plans.pop(start_time, plan)
-            self._started = status.receive_time
+        if status.message == Event.EXECUTING and self._active is None:
+            digest = status.values.get(Key.TRAJECTORY_DIGEST)
+            self._started, self._active_digest = status.receive_time, digest
             self._active = ExecutedMove(
                 trajectory_id=trajectory, start=stamp, end=math.nan, rest_start=self._rest_start,
-                epoch=self._epoch, profile=plan.get(Key.PROFILE, 'unknown'),
-                payload=_number(plan.get(Key.PAYLOAD), 0.0),
-                predicted_peak_force=_number(plan.get(Key.PREDICTED_PEAK_FORCE)),
-                predicted_peak_moment=_number(plan.get(Key.PREDICTED_PEAK_MOMENT)))
+                epoch=self._epoch, **_planned(self._plans.pop(digest, {})))
         elif status.message == Event.DONE and self._active is not None:
             ended.append(self._close(stamp, interrupted=False))
         elif status.message == Event.CARRYING and self._active is None:
             self._rest_start = max(self._rest_start, stamp)  # the old weight is no rest
         return ended
+
+    def _take_plan(self, values):
+        """Give a planned status to the move under way if it is its plan, else keep it."""
+        digest = values.get(Key.TRAJECTORY_DIGEST)
+        if digest is None:
+            return
+        if self._active is not None and digest == self._active_digest:
+            self._active = replace(self._active, **_planned(values))
+            return
+        self._plans.pop(digest, None)  # the same trajectory again: its latest plan is kept
+        self._plans[digest] = values
+        if len(self._plans) > PLANS_KEPT:
+            del self._plans[next(iter(self._plans))]
 
     def on_sample(self, receive_time, stamp):
         """Take note of a wrench sample: a gap or a jump back in time ends the move."""
@@ -110,7 +114,7 @@ class MoveSegmenter:
 
     def _close(self, stamp, interrupted):
         move = replace(self._active, end=stamp, interrupted=interrupted)
-        self._active = None
+        self._active = self._active_digest = None
         self._rest_start = stamp
         return move
 
@@ -127,6 +131,14 @@ def segment_moves(statuses, wrench):
         moves += segmenter.on_sample(receive_time, event) if kind == 0 else \
             segmenter.on_status(event)
     return moves + segmenter.finish()
+
+
+def _planned(values):
+    """Return the fields of an ExecutedMove that the values of its planned status give."""
+    return {'profile': values.get(Key.PROFILE, 'unknown'),
+            'payload': _number(values.get(Key.PAYLOAD), 0.0),
+            'predicted_peak_force': _number(values.get(Key.PREDICTED_PEAK_FORCE)),
+            'predicted_peak_moment': _number(values.get(Key.PREDICTED_PEAK_MOMENT))}
 
 
 def _number(text, default=math.nan):

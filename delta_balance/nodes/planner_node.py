@@ -263,9 +263,10 @@ class PlannerNode(Node):
                       'start': plan.platform_positions[0].tolist(),
                       'goal': plan.platform_positions[-1].tolist(),
                       **predictions(self.robot, plan)}
-            self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
             trajectory = trajectory_message(plan)
             trajectory.header.stamp = support.time_message(stamp_ns)
+            values[Key.TRAJECTORY_DIGEST] = protocol.trajectory_digest(trajectory)
+            self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
             self._trajectories.publish(trajectory)
         # the gripper closes after the move to the pick and opens after the move to the place
         self._object_schedule.publish(object_schedule_message(start_ns, (
@@ -328,14 +329,16 @@ class PlannerNode(Node):
         """
         Plan a move: its duration, its trajectory serialised, its status keys (or raise).
 
-        The status keys are the duration, the trajectory's points, the predictions and the
-        baseline's (the same move in the same duration).
+        The status keys are the duration, the trajectory's points and digest, the predictions
+        and the baseline's (the same move in the same duration).
         """
         plan = plan_move(self.robot, start, goal, duration, payload, profile, rate,
                          max_shaking_force=budget)
         trajectory = trajectory_message(plan)
         return plan.duration, serialize_message(trajectory), dict(
-            points=len(trajectory.points), **predictions(self.robot, plan),
+            points=len(trajectory.points),
+            **{Key.TRAJECTORY_DIGEST: protocol.trajectory_digest(trajectory)},
+            **predictions(self.robot, plan),
             **self._baseline(start, goal, plan.duration, payload, baseline_profile, rate),
             **{Key.DURATION: plan.duration})
 

@@ -180,7 +180,8 @@ class SimNode(Node):
                 lambda positions: make_trajectory(
                     self.robot, message.joint_names, *trajectory_arrays(message),
                     current_positions=positions,
-                    start_tolerance=self.get_parameter('start_tolerance').value))
+                    start_tolerance=self.get_parameter('start_tolerance').value),
+                protocol.trajectory_digest(message))
         except TrajectoryRejected as error:
             self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
                                  trajectory_id=error.trajectory_id, reason=str(error))
@@ -272,6 +273,7 @@ class SimNode(Node):
 
     def _move_values(self, execution):
         return {Key.TRAJECTORY_ID: execution.trajectory_id,
+                Key.TRAJECTORY_DIGEST: execution.digest,
                 Key.DURATION: execution.trajectory.duration, Key.PAYLOAD: execution.payload}
 
     def _publish_state(self, state, step_start_ns):

@@ -35,6 +35,7 @@ class Execution:
     start_ns: int  # simulated time, ns; None until the first step that sees it
     payload: float  # kg carried when it was accepted, then when it started
     stamp_ns: int = None  # its header stamp, ns (None: start now)
+    digest: str = ''  # its message's protocol.trajectory_digest, which its statuses carry
     started: bool = False
     max_tracking_error: float = 0.0
     saturated: bool = False
@@ -79,13 +80,14 @@ class TrajectoryQueue:
         self._queued = []  # accepted Executions that start when the one before has ended
         self._count = 0
 
-    def accept(self, stamp_ns, now_ns, positions, payload, make):
+    def accept(self, stamp_ns, now_ns, positions, payload, make, digest=''):
         """
         Take a trajectory stamped ``stamp_ns`` (0: now) at simulated ``now_ns``.
 
         ``make(start_positions)`` builds its SampledTrajectory, from the end of the last one
         accepted, else from ``positions``; it raises TrajectoryError for a bad one.  Return
-        its Execution, and whether it is queued behind another; raise TrajectoryRejected.
+        its Execution (with ``digest``), and whether it is queued behind another; raise
+        TrajectoryRejected.
         """
         with self._lock:
             self._count += 1
@@ -105,7 +107,8 @@ class TrajectoryQueue:
         except TrajectoryError as error:
             raise TrajectoryRejected(trajectory_id, str(error)) from None
         execution = Execution(trajectory_id, trajectory,
-                              stamp_ns if stamp_ns > now_ns else None, payload, stamp_ns or None)
+                              stamp_ns if stamp_ns > now_ns else None, payload, stamp_ns or None,
+                              digest)
         with self._lock:
             if self._running is None:
                 self._running = execution
