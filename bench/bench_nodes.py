@@ -4,13 +4,13 @@ Benchmark: the node suite over DDS as the demo runs it, against a bare rclpy rel
 Starts planner_node, sim_node and monitor_node as processes (config/ parameter files, sim in
 real time), homes the robot, then plays GOALS moves of the paper's move out and back with
 the balanced profile, then again with com_shaped, one at a time as the cell does.  Prints
-the latency from a goal's stamp to the DDS receive time of its trajectory here and the part
-of it until the planner stamped its status.  The planner plans the first move out and the
-first back (the profile and the baseline); the moves after them start and end where those
-did, and come from its cache of plans, as a cell's repeated moves do (the latencies of the
-first two are printed apart too).  From the bag the monitor wrote: the wrench rate it
-received, how many physics steps it missed, the spacing of arrivals and how far the sim
-lagged the wall clock.
+the latency from a goal's stamp to the DDS receive time of its trajectory here, and when
+the planner stamped its status, which it publishes after the trajectory.  The planner plans
+the first move out and the first back (the profile and the baseline); the moves after them
+start and end where those did, and come from its cache of plans, as a cell's repeated moves
+do (the latencies of the first two are printed apart too).  From the bag the monitor wrote:
+the wrench rate it received, how many physics steps it missed, the spacing of arrivals and
+how far the sim lagged the wall clock.
 
 In the same run, beside the same nodes, a bare rclpy relay (``--relay POINTS``, a process)
 answers each PointStamped with a pre-built JointTrajectory of the planner's size, one goal
@@ -206,10 +206,9 @@ def report(profile, goals, planned, trajectories, results, wall, contents, relay
     print(f'  cached-goal p95 / relay p95 = {cached:.2f} / {bare:.2f} = {cached / bare:.2f} '
           f'(goal: <= {RATIO_GOAL}); medians: '
           f'{np.median(latencies[2:]) / np.median(relayed):.2f}')
-    print(f'  of which goal -> planner status stamped (both plans made or cached), ms: '
-          f'{percentiles(planned - goals, 1e-6)}; status stamped -> trajectory received '
-          f'(status built and published, trajectory published and delivered), ms: '
-          f'{percentiles((trajectories - planned)[2:], 1e-6)}')
+    print(f'  the planner status, built after the trajectory went out: goal -> status stamped, '
+          f'ms: {percentiles(planned - goals, 1e-6)}; trajectory received here -> status '
+          f'stamped, ms: {percentiles((planned - trajectories)[2:], 1e-6)}')
     print(f'  goal -> trajectory of the first out and back (planned, not from the cache), ms: '
           f'{", ".join(f"{latency:.2f}" for latency in latencies[:2])}')
     wrench = contents.wrench

@@ -5,8 +5,10 @@ Plans each goal on /delta/goal from the latest joint state with the latched payl
 status per goal on planner/status (``planned`` with the predictions, or ``refused:
 <reason>``).  Each cycle request on /delta/cycle is planned when it comes, from where the
 cycles queued before it end, and gets a ``queued`` status; its moves go out at once,
-stamped to start when the moves before them end, each after its ``planned`` status.  The
-topic contract, the refusals and the one-move-at-a-time policy of goals are in doc/interfaces.md.
+stamped to start when the moves before them end.  Each trajectory goes out first, then its
+``planned`` status, which names it by its digest (``protocol.trajectory_digest``).  The
+topic contract, the refusals and the one-move-at-a-time policy of goals are in
+doc/interfaces.md.
 
 A plan not in the caches is made in a worker thread, so that the executor stays free and a
 stop ends the node mid-plan; the goals and requests that come meanwhile wait their turn.
@@ -177,12 +179,12 @@ class PlannerNode(Node):
         self._refuse(f'goal {values["goal_id"]}', error, values)
 
     def _publish_goal(self, values, plan):
+        """Send the trajectory, then its status: nothing the trajectory needs waits on it."""
         duration, trajectory, planned = plan
-        values.update(planned)
-        # The status goes first: whoever sees the robot react has already seen the plan.
-        self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
         self._trajectories.publish(trajectory)
         self._chain.goal_sent(duration)
+        values.update(planned)
+        self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
 
     def _refuse(self, what, error, values):
         """Log and publish the refusal of a request; a NotReady one is marked transient."""
@@ -253,7 +255,7 @@ class PlannerNode(Node):
         return start
 
     def _publish_moves(self, request, start_ns, request_values):
-        """Publish the request's moves, stamped, each after its status; and its object."""
+        """Publish the request's moves, stamped, each followed by its status; and its object."""
         for name, start, move in request.moves:
             plan = move.plan
             stamp_ns = start_ns + round(start * support.NANOSECONDS)
@@ -265,9 +267,9 @@ class PlannerNode(Node):
                       **predictions(self.robot, plan)}
             trajectory = trajectory_message(plan)
             trajectory.header.stamp = support.time_message(stamp_ns)
+            self._trajectories.publish(trajectory)
             values[Key.TRAJECTORY_DIGEST] = protocol.trajectory_digest(trajectory)
             self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
-            self._trajectories.publish(trajectory)
         # the gripper closes after the move to the pick and opens after the move to the place
         self._object_schedule.publish(object_schedule_message(start_ns, (
             (request.attach_time, request.object_mass), (request.release_time, 0.0))))
