@@ -215,6 +215,25 @@ def test_a_move_without_a_plan_of_its_trajectory_is_unknown():
         ('unknown', 0.0, True)
 
 
+def test_a_bag_from_before_digests_gives_each_move_the_plan_before_it():
+    """Neither side named trajectories then: the planner's status came before each trajectory."""
+    def move(first_stamp, number, plan):
+        start, end = first_stamp + 0.1, first_stamp + 0.2
+        return ([plan] + samples(first_stamp, start)
+                + [status(100.0 + start, SIM, 'executing', stamp=start, trajectory_id=number)]
+                + samples(start + 0.001, end)
+                + [status(100.0 + end, SIM, 'done', stamp=end, trajectory_id=number)])
+
+    events = (move(1.0, 1, status(101.0, PLANNER, 'planned', profile='com_bangbang',
+                                  payload=4.0, predicted_peak_force=1888.0))
+              + move(1.3, 2, status(101.3, PLANNER, 'planned', profile='platform_quintic',
+                                    payload=0.0, predicted_peak_force=2186.0)))
+    moves = feed(MoveSegmenter(), events)
+    assert [(move.trajectory_id, move.profile, move.payload) for move in moves] == [
+        ('1', 'com_bangbang', 4.0), ('2', 'platform_quintic', 0.0)]
+    assert offline(events) == moves
+
+
 def test_queued_moves_take_their_plans_by_digest_whatever_the_order_of_the_statuses():
     """
     A cycle's moves are planned, sent and accepted before the first one runs.

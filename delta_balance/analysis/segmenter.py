@@ -8,7 +8,7 @@ the profile, payload and predictions of the planner ``planned`` status of its tr
 the one with the trajectory digest that the simulator's ``executing`` carries: the latest
 received before the move ends, since the planner publishes a trajectory, then its status,
 and the simulator answers the trajectory meanwhile.  A move with no such status is
-``unknown``.
+``unknown``.  A bag from before digests: the latest planned status before the move.
 The monitor feeds it live, ``segment_moves`` from a bag, in the same order.
 """
 
@@ -72,11 +72,14 @@ class MoveSegmenter:
         return ended
 
     def _take_plan(self, values):
-        """Give a planned status to the move under way if it is its plan, else keep it."""
+        """
+        Give a planned status to the move under way if it is its plan, else keep it.
+
+        A status without a digest (a bag from before digests) is kept as the plan of the next
+        move without one, as such a planner published the status before the trajectory.
+        """
         digest = values.get(Key.TRAJECTORY_DIGEST)
-        if digest is None:
-            return
-        if self._active is not None and digest == self._active_digest:
+        if digest is not None and self._active is not None and digest == self._active_digest:
             self._active = replace(self._active, **_planned(values))
             return
         self._plans.pop(digest, None)  # the same trajectory again: its latest plan is kept
