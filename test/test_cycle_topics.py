@@ -4,7 +4,7 @@ Pick-and-place cycles over the topics: the real executables as processes, a cell
 One cycle request message asks for a pick and place; each bad request is refused with its
 reason and the next valid one still runs; 100 cycles run without a gap, every move measured,
 the object carried exactly between the pick and the place; 30 requests, each a new pick and
-place, run without a gap too.
+place, run without a gap too; with the planner's profile com_arch, new picks run as planned.
 """
 
 import os
@@ -27,6 +27,8 @@ CYCLES = 100
 RANDOM_PICKS = 30
 PROFILE = 'com_shaped'
 ANSWER_TIMEOUT = 60.0  # s, on a loaded machine
+ARCH_PICKS = 2
+ARCH_ANSWER_TIMEOUT = 900.0  # s: com_arch's first arch alike searches its gate (minutes)
 
 
 @pytest.fixture(scope='module')
@@ -128,3 +130,20 @@ def test_every_pick_a_new_one_runs_without_a_gap(cell, robot):
     assert report.measured_cycle_time == pytest.approx(report.planned_cycle_time, rel=0.03), \
         report.lines()
     assert len(report.answer_times) == RANDOM_PICKS
+
+
+def test_com_arch_plans_cycle_requests_over_the_topics(cell, robot):
+    """Issue 20: the planner's profile com_arch, two new picks; the sim waits while it plans."""
+    ends = random_requests(robot, ARCH_PICKS, seed=31)
+    report = cell.play_cycles(ends, LIFT, OBJECT_MASS, 'com_arch', BUDGET,
+                              timeout=ARCH_ANSWER_TIMEOUT)
+    assert [(request['message'], request[Key.PROFILE]) for request in report.requests] == \
+        [(Event.QUEUED, 'com_arch')] * ARCH_PICKS
+    for request, (_, place) in zip(report.requests, ends):
+        np.testing.assert_allclose(status_vector(request['place']), place, atol=1e-9)
+    assert len(report.moves) == sum(int(request[Key.MOVES]) for request in report.requests)
+    assert all(move[Key.INTERRUPTED] == 'false' and move[Key.PROFILE] == 'com_arch'
+               for move in report.moves)
+    assert report.figure(Key.PREDICTED + Key.FRAME_FORCE, report.requests) <= 1.005 * BUDGET
+    assert report.figure(Key.PEAK_FORCE) <= 1.005 * report.figure(Key.PREDICTED_PEAK_FORCE,
+                                                                  report.requests)

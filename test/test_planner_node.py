@@ -396,6 +396,15 @@ def test_a_goal_without_a_trajectory_subscriber_is_refused_not_lost(cell):
     assert len(cell.trajectories) == 1
 
 
+def test_a_goal_with_a_cycle_only_profile_is_refused_and_the_next_one_planned(cell):
+    cell.start_planner()
+    assert cell.set_parameters(profile='com_arch')[0].successful
+    refused = cell.send_goal(PAPER_MOVE.goal)
+    assert refused['profile'] == 'com_arch'
+    assert cell.set_parameters(profile='com_bangbang')[0].successful
+    assert_refused_then_planned(cell, refused, 'profile com_arch plans cycle requests only')
+
+
 def test_profile_and_duration_change_while_it_runs(cell, robot):
     cell.start_planner()
     results = cell.set_parameters(profile='platform_quintic', move_duration=0.2)

@@ -4,9 +4,11 @@ from types import SimpleNamespace
 
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.planning.pick_place import plan_pick_place
-from delta_balance.planning.planner_queue import (CYCLE_LEAD, CycleChain, IN_FLIGHT_GRACE,
-                                                  NotReady, PLANNING_ALLOWANCE, PlanningQueue,
-                                                  RecentPlans, ringing_key, SAME_POINT)
+from delta_balance.planning.planner_queue import (ALLOWANCE_FACTOR, CYCLE_LEAD, CycleChain,
+                                                  IN_FLIGHT_GRACE, NotReady,
+                                                  PLANNING_ALLOWANCE, PLANNING_TIMES_KEPT,
+                                                  PlanningQueue, RecentPlans, ringing_key,
+                                                  SAME_POINT)
 import numpy as np
 import pytest
 
@@ -276,3 +278,39 @@ def test_a_request_is_planned_on_the_ringing_at_its_start(robot, clock):
     rest_ns, rest = chain.request_key(place, pick, place, 0.02, 0.1, 40.0, 'com_shaped',
                                       0.0, 0.1, 1000.0)
     assert rest_ns == clock.ns + LEAD_NS and rest[-1] is None
+
+
+def test_the_planning_allowance_is_the_quickest_recent_plan_s_of_its_profile(chain):
+    assert chain.allowance('com_arch') == PLANNING_ALLOWANCE  # none planned yet
+    for seconds in (110.0, 6.0, 9.0):  # the first, its caches cold, is the slowest
+        chain.took('com_arch', seconds)
+    assert chain.allowance('com_arch') == ALLOWANCE_FACTOR * 6.0
+    for _ in range(PLANNING_TIMES_KEPT - 1):
+        chain.took('com_arch', 8.0)
+    assert chain.allowance('com_arch') == ALLOWANCE_FACTOR * 8.0  # 6 s is forgotten
+    chain.took('com_shaped', 0.08)
+    assert chain.allowance('com_shaped') == PLANNING_ALLOWANCE
+
+
+def test_a_request_slow_to_plan_is_planned_from_rest_and_starts_once_the_frame_is(robot,
+                                                                                  clock):
+    """Planned on the ringing at the queued request's end, it would meet another ringing."""
+    chain = CycleChain(robot, clock.now_ns, clock.monotonic)
+    start, pick, place = robot.home, (0.05, 0.0, -1.05), (-0.05, 0.0, -1.05)
+    request = plan_pick_place(robot, start, pick, place, 0.02, 0.1, 40.0)
+    chain.took('com_arch', 7.0)
+    chain.queue(request, clock.ns + LEAD_NS, 40.0, 0.0)
+    end_ns = chain.cycle_end[0]
+    assert chain.ringing_at(end_ns, 40.0, 0.0) is not None
+    planned_ns, key = chain.request_key(place, pick, place, 0.02, 0.1, 40.0, 'com_arch', 0.0,
+                                        0.1, 1000.0)
+    assert planned_ns == clock.ns + LEAD_NS + round(ALLOWANCE_FACTOR * 7.0 * NS) > end_ns
+    assert key[-1] is None  # the frame is at rest by then
+    # planned in 5 s: it starts at once, the frame at rest, not at the allowance's end
+    clock.advance(5.0)
+    rested = plan_pick_place(robot, place, pick, place, 0.02, 0.1, 40.0)
+    assert chain.queue(rested, planned_ns, 40.0, 0.0)[0] == clock.ns + LEAD_NS < planned_ns
+    # one planned from rest for a later start, the frame ringing before it: it waits
+    end_ns = chain.cycle_end[0]
+    assert chain.ringing_at(end_ns, 40.0, 0.0) is not None
+    assert chain.queue(rested, end_ns + 10 * NS, 40.0, 0.0)[0] == end_ns + 10 * NS

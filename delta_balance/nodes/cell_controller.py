@@ -23,8 +23,7 @@ from delta_balance.demo.scenario import (CellError, CycleReport, MoveResult, pap
 from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
 from delta_balance.nodes.cycle_request import cycle_message
-from delta_balance.planning.pick_place import random_requests, standard_cycle
-from delta_balance.planning.planner import PROFILES
+from delta_balance.planning.pick_place import PLANNER_PROFILES, random_requests, standard_cycle
 from delta_balance.protocol import (Event, Key, stamp_seconds, status_dict, status_values,
                                     TRUE)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -408,7 +407,7 @@ def main(argv=None):
     parser.add_argument('--seed', type=int, default=0,
                         help='the random generator seed of --random-picks (default 0)')
     add_cycle_arguments(parser)
-    parser.add_argument('--profile', default='com_shaped', choices=PROFILES,
+    parser.add_argument('--profile', default='com_shaped', choices=PLANNER_PROFILES,
                         help='how the planner plans the cycles (default com_shaped)')
     args = parser.parse_args(remove_ros_args(argv)[1:])
     rclpy.init(args=support.with_default_namespace(argv))

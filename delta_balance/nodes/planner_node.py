@@ -28,7 +28,7 @@ from delta_balance.model.kinematics import forward_kinematics
 from delta_balance.nodes import parameters, support
 from delta_balance.nodes.cycle_request import read_cycle_message
 from delta_balance.planning.move import plan_move
-from delta_balance.planning.pick_place import DWELL
+from delta_balance.planning.pick_place import CYCLE_ONLY_PROFILES, DWELL, PLANNER_PROFILES
 from delta_balance.planning.planner import PROFILES
 from delta_balance.planning.planner_queue import (CycleChain, NotReady, plan_request,
                                                   PlanningQueue, RecentPlans)
@@ -51,7 +51,9 @@ PLAN_CACHE = 64
 STOP_ACK_TIMEOUT = 0.5  # s for the answer to a request that a stop interrupted to be acked
 PARAMETERS = (
     parameters.ROBOT_CONFIG,
-    parameters.Spec('profile', 'com_bangbang', 'how goals are planned', choices=PROFILES),
+    parameters.Spec('profile', 'com_bangbang', 'how goals and cycle requests are planned '
+                    f'({", ".join(CYCLE_ONLY_PROFILES)}: cycle requests only)',
+                    choices=PLANNER_PROFILES),
     parameters.Spec('baseline_profile', 'platform_quintic', 'the profile whose predicted peaks '
                     'go on each status, for comparison', choices=PROFILES),
     parameters.Spec('move_duration', 0.1264, 'duration of the move to each goal, s, when '
@@ -163,6 +165,10 @@ class PlannerNode(Node):
             frame = self._parameter('frame_id')
             if message.header.frame_id not in ('', frame):
                 raise DeltaBalanceError(f'goal frame {message.header.frame_id!r} is not {frame!r}')
+            if profile in CYCLE_ONLY_PROFILES:
+                raise DeltaBalanceError(f'profile {profile} plans cycle requests only (an arch '
+                                        f'through the gate corridor); a goal is one straight '
+                                        f'move: set profile to one of {", ".join(PROFILES)}')
             values['start'] = self._start()
             self._check_ready()
         except DeltaBalanceError as error:
@@ -218,19 +224,24 @@ class PlannerNode(Node):
         start_ns, key = self._chain.request_key(
             start, pick, place, lift, object_mass, budget, profile, self._payload,
             self._parameter('dwell'), self._parameter('sample_rate'))
+        since = None if self._requests.get(key) is not None else time.monotonic()
         self._queue.plan_then(self._requests, functools.partial(plan_request, self.robot), key,
-                              functools.partial(self._queue_cycle, values, start_ns),
+                              functools.partial(self._queue_cycle, values, start_ns, since),
                               functools.partial(self._refuse_cycle, values))
 
     def _refuse_cycle(self, values, error):
         self._refuse(f'cycle request {values[Key.CYCLE_ID]}', error, values)
 
-    def _queue_cycle(self, values, planned_ns, request):
+    def _queue_cycle(self, values, planned_ns, since, request):
         """
         Queue a planned request's moves after those queued before, and say when.
 
         At ``planned_ns``, the start it was planned for, unless the planning did not keep up.
+        A request planned in the worker from ``since`` (monotonic s; None: from the cache)
+        tells the chain how long its profile takes to plan.
         """
+        if since is not None:
+            self._chain.took(values[Key.PROFILE], time.monotonic() - since)
         self._follow_cycles()  # planning may have taken a while
         start_ns, frame_force_now = self._chain.queue(request, planned_ns,
                                                       values['max_shaking_force'], self._payload)

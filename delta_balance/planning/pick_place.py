@@ -20,10 +20,10 @@ import math
 from delta_balance.model.description import check_payload, RobotDescriptionError
 from delta_balance.model.frame_response import frame_figures, modal_response, peak_frame_reaction
 from delta_balance.planning.arch import CornerPath, make_arch
-from delta_balance.planning.com_arch import com_arch
+from delta_balance.planning.com_arch import com_arch, PROFILE as COM_ARCH
 from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.move import plan_move
-from delta_balance.planning.planner import join_plans
+from delta_balance.planning.planner import join_plans, PROFILES
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError
 from delta_balance.planning.shaped_arch import FRAME_MARGIN, MAX_TIGHTENINGS, shaped_arch
 from delta_balance.planning.shaped_rows import SHAPED_ROW_NOTES, SHAPED_ROWS
@@ -85,9 +85,13 @@ ROWS = {
     'com_shaped_segments': _segments('com_shaped'),
     'com_shaped': _shaped_arch,
     'blended': _blended,
-    'com_arch': _com_arch,
+    COM_ARCH: _com_arch,
     **SHAPED_ROWS,
 }
+CYCLE_ONLY_PROFILES = (COM_ARCH,)
+"""The planner's profiles for cycle requests only: an arch through a corridor, no straight goal."""
+PLANNER_PROFILES = (*PROFILES, *CYCLE_ONLY_PROFILES)
+"""What the planner node's ``profile`` can be: a goal's move law, or a cycle-only row."""
 ROW_NOTES = {
     'platform_quintic': 'platform straight, quintic, in segments',
     'platform_bangbang': 'platform straight, bang-bang, in segments',

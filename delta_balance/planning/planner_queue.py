@@ -31,6 +31,11 @@ CYCLE_LEAD = 0.1
 # rings (an idle robot, or queued moves about to end): it is planned on the ringing at its
 # start, so that start must come after the planning.
 PLANNING_ALLOWANCE = 0.5
+# A profile whose plans take longer is allowed this times the quickest of its last
+# PLANNING_TIMES_KEPT plans (a first plan, its caches cold, takes longer): a com_arch
+# request, seconds to plan, is then planned from a frame at rest, and starts once it is.
+ALLOWANCE_FACTOR = 1.5
+PLANNING_TIMES_KEPT = 3
 # Ringing whose free vibration pushes on the frame by less than this share of the budget is
 # taken as rest: the request then needs no PLANNING_ALLOWANCE.
 RINGING_FLOOR = 1e-3
@@ -170,6 +175,7 @@ class CycleChain:
         self.cycle_end = None  # (stamp ns, platform position) where the queued cycles end
         self._last_cycle_end = None  # platform position where the last cycles ended
         self._frame_end = None  # (stamp ns, FrameState) of the frame as the last cycle ended
+        self._planning_times = {}  # profile: the last PLANNING_TIMES_KEPT plans' times, s
 
     def follow_sim(self, event, trajectory_id, reason):
         """
@@ -221,6 +227,16 @@ class CycleChain:
             return self._last_cycle_end
         return start
 
+    def took(self, profile, seconds):
+        """Note that a request of ``profile`` took ``seconds`` to plan (not from a cache)."""
+        self._planning_times.setdefault(profile, deque(maxlen=PLANNING_TIMES_KEPT)).append(
+            seconds)
+
+    def allowance(self, profile):
+        """Return the time, s, that a request of ``profile`` is allowed for its planning."""
+        return max(PLANNING_ALLOWANCE,
+                   ALLOWANCE_FACTOR * min(self._planning_times.get(profile, [0.0])))
+
     def request_key(self, start, pick, place, lift, object_mass, budget, profile, payload,
                     dwell, rate):
         """
@@ -235,9 +251,9 @@ class CycleChain:
         start_ns = max(end_ns, earliest)
         ringing = None
         if profile in FRAME_ROWS:
-            if end_ns < earliest + round(PLANNING_ALLOWANCE * NANOSECONDS) \
-                    and self.ringing_at(start_ns, budget, payload) is not None:
-                start_ns = earliest + round(PLANNING_ALLOWANCE * NANOSECONDS)
+            allowed_ns = earliest + round(self.allowance(profile) * NANOSECONDS)
+            if end_ns < allowed_ns and self.ringing_at(start_ns, budget, payload) is not None:
+                start_ns = allowed_ns
             ringing = ringing_key(self.ringing_at(start_ns, budget, payload))
         return start_ns, (tuple(np.round(start, 12)), pick, place, lift, object_mass, budget,
                           profile, payload, dwell, rate, ringing)
@@ -252,7 +268,11 @@ class CycleChain:
         """
         self.forget_ended()  # planning may have taken a while
         end_ns = self.cycle_end[0] if self.cycle_end is not None else 0
-        start_ns = max(end_ns, planned_ns, self._now_ns() + round(CYCLE_LEAD * NANOSECONDS))
+        ready_ns = max(end_ns, self._now_ns() + round(CYCLE_LEAD * NANOSECONDS))
+        start_ns = max(ready_ns, planned_ns)
+        if request.ringing is None and start_ns > ready_ns \
+                and self.ringing_at(ready_ns, budget, payload) is None:
+            start_ns = ready_ns  # planned from rest, and the frame is at rest sooner
         self.cycle_end = (start_ns + round(request.duration * NANOSECONDS),
                           request.to_place.plan.platform_positions[-1])
         self._last_cycle_end = self.cycle_end[1]
