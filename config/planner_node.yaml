@@ -8,7 +8,7 @@
   ros__parameters:
     robot_config: ''                 # robot YAML; '' = the built-in paper_delta.yaml
     # profiles: com_bangbang (the paper's), com_quintic, com_shaped (against the frame),
-    # platform_bangbang, platform_quintic, platform_shaped
+    # platform_bangbang, platform_quintic, platform_shaped; com_arch: cycle requests only
     profile: com_bangbang
     baseline_profile: platform_quintic  # its predicted peaks go on every status, to compare
     move_duration: 0.1264            # s, every goal's move (the paper's), without a budget
