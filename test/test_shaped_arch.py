@@ -1,6 +1,7 @@
 """The arch shaped as one LP with the force on the frame inside it (com_shaped cycles)."""
 
 from dataclasses import replace
+from types import SimpleNamespace
 
 from delta_balance import PlanningError
 from delta_balance.model.frame import FrameMode
@@ -9,12 +10,14 @@ from delta_balance.model.frame_response import (frame_figures, frame_reaction,
                                                 free_force_bound, free_response,
                                                 modal_response, peak_frame_reaction,
                                                 with_midpoints)
+from delta_balance.planning import shaped_arch as shaped_arch_module
 from delta_balance.planning.arch import make_arch
 from delta_balance.planning.pick_place import (frame_force, FRAME_MARGIN, pick_place_timeline,
                                                plan_cycle, plan_pick_place, ringing_after,
                                                standard_cycle)
 from delta_balance.planning.planner import check_limits, join_plans
-from delta_balance.planning.shaped_arch import SERVO_MARGIN, shaped_arch
+from delta_balance.planning.shaped_arch import (SCALE_TOLERANCE, SERVO_MARGIN, shaped_arch,
+                                                shortest_durations)
 import numpy as np
 import pytest
 
@@ -252,3 +255,28 @@ def test_the_free_ringing_force_bound_holds_and_is_tight(robot):
         assert push.max() <= bound
         if np.count_nonzero(state.displacements) + np.count_nonzero(state.velocities) == 1:
             assert push.max() >= 0.9 * bound  # one mode: the bound is its peak
+
+
+class JumpingPeak:
+    """An arch's LP whose least peak falls as T^-2, and 6 % lower past a jump (a band grid)."""
+
+    def __init__(self, jump):
+        self.budget = self.asked = 1000.0
+        self.rigid_durations, self.payload = np.array([0.2]), 0.0
+        self.jump, self.solves = jump, 0
+
+    def solve(self, durations):
+        self.solves += 1
+        factor = durations[0] / self.rigid_durations[0]
+        peak = self.budget * (1.1 / factor) ** 2 * (1.0 if factor >= self.jump else 1.06)
+        return SimpleNamespace(durations=np.asarray(durations, dtype=float),
+                               peaks=np.array([peak]))
+
+
+def test_one_segment_s_search_brackets_a_jump_of_its_peak(monkeypatch):
+    """The secant alone steps over the jump and back (25 LPs); the bracket ends at it."""
+    monkeypatch.setattr(shaped_arch_module, '_LAST_FACTORS', {})
+    problem = JumpingPeak(jump=1.12)
+    found = shortest_durations(problem, 0.0).durations[0] / problem.rigid_durations[0]
+    assert problem.jump <= found <= problem.jump * (1.0 + SCALE_TOLERANCE)
+    assert problem.solves <= 12, problem.solves

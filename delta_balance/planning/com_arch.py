@@ -270,20 +270,22 @@ class _ArchLP:
             self.cuts += [('band', index, band_frequencies(mode.frequency, uncertainty, band_count(
                 mode.frequency, uncertainty, duration, BAND_DENSITY)), None)
                 for index, mode in enumerate(self.frame.modes)]
+        self.active = None
         self.use_gate(gate)
         self.highs = highspy.Highs()
         self.highs.setOptionValue('output_flag', False)
         self.highs.setOptionValue('presolve', 'off')
         self.highs.setOptionValue('threads', 1)
-        self.active = None
 
     def use_gate(self, gate):
         """
         Set the gate t1 / T = 1 - t2 / T of the corridor's windows, and its first rows.
 
-        The band cuts hold whatever the windows and stay; the force cuts start again, as the
+        The band cuts hold whatever the windows and stay.  So do the force cuts binding at
+        the last solution, as the next working set; the other force cuts start again, as the
         LP's time grows with its rows.  The tool is linearised around the gate path again.
         """
+        carried = [cut for cut in self.binding_cuts() if cut[0] == 'force']
         self.gate = gate
         self.reference = (np.array([0.0, gate, 1.0 - gate, 1.0]), self.corridor.corners)
         tau = np.linspace(0.0, 1.0, KNOTS * INITIAL_ROW_STEP + 1)
@@ -292,6 +294,8 @@ class _ArchLP:
             ('force', np.repeat(tau, len(directions)), np.tile(directions, (len(tau), 1)), None),
             ('corridor', *self.corridor.walls(self.corridor.windows(tau, gate), tau))]
         self.active = None
+        if carried:
+            self.carry(carried)
 
     def model(self, duration):
         """Return the arch's linear maps at ``duration`` s."""

@@ -381,9 +381,13 @@ def shortest_durations(problem, lowest):
     Each segment has its own factor over its bang-bang duration at the budget, at least
     ``lowest``.  A segment's peak falls about as its factor^-2, so each factor takes a secant
     step on (log factor, log peak) of its own segment, until a passing arch's next steps
-    would shorten it by less than SCALE_TOLERANCE.  ``problem`` has the ``budget``, the
-    ``rigid_durations``, the budget ``asked``, the ``payload`` and solve(durations), as
-    _ArchProblem has them.
+    would shorten it by less than SCALE_TOLERANCE.  The peak can jump with the duration (the
+    LP's band grid changes with it).  So for one segment (com_arch's arch), a step to or past
+    a factor that has passed or failed is a geometric bisection between the two, and the
+    search also ends once they are within SCALE_TOLERANCE.  Several segments are not
+    bracketed: each one's peak moves with the others' ringing.  ``problem`` has the
+    ``budget``, the ``rigid_durations``, the budget ``asked``, the ``payload`` and
+    solve(durations), as _ArchProblem has them.
     """
     budget, base = problem.budget, problem.rigid_durations
     _check_durations(base, problem.asked)
@@ -391,12 +395,18 @@ def shortest_durations(problem, lowest):
     key = (type(problem).__name__, len(base), problem.payload)
     factors = np.maximum(_LAST_FACTORS.get(key, np.full(len(base), START_SCALE)), lowest)
     history, best = [], None
+    failed, passing = 0.0, math.inf  # the largest factor that failed, least that passed
     for _ in range(MAX_SEARCH_STEPS):
         solution = problem.solve(factors * base)
         peaks = np.full(len(base), math.inf) if solution is None else solution.peaks
         passed = solution is not None and peaks.max() <= budget * (1.0 + PEAK_SLACK)
         if passed and (best is None or solution.durations.sum() < best.durations.sum()):
             best = solution
+        if len(base) == 1:
+            failed, passing = ((max(failed, factors[0]), passing) if not passed
+                               else (failed, min(passing, factors[0])))
+            if passing <= failed * (1.0 + SCALE_TOLERANCE):
+                return _kept(key, best, base)
         history.append((factors, peaks))
         slopes = np.full(len(base), -2.0)
         if len(history) >= 2:
@@ -410,16 +420,23 @@ def shortest_durations(problem, lowest):
         step = np.clip(step, 0.8, 1.5)
         if passed and base @ (factors * np.maximum(1.0 - step, 0.0)) <= (
                 SCALE_TOLERANCE * base @ factors):
-            _LAST_FACTORS.pop(key, None)
-            _LAST_FACTORS[key] = best.durations / base
-            while len(_LAST_FACTORS) > FIRST_BASES:  # a payload per key: keep the latest
-                _LAST_FACTORS.pop(next(iter(_LAST_FACTORS)))
-            return best
+            return _kept(key, best, base)
         factors = np.maximum(factors * step, lowest)
+        if failed > 0.0 and math.isfinite(passing) and not failed < factors[0] < passing:
+            factors = np.array([math.sqrt(failed * passing)])
         _check_durations(factors * base, problem.asked)
     if best is None:
         raise PlanningError(f'the arch search found no durations within the budget '
                             f'{budget:g} N in {MAX_SEARCH_STEPS} LPs')
+    return best
+
+
+def _kept(key, best, base):
+    """Keep the factors of ``best`` as the next search's first guess, and return it."""
+    _LAST_FACTORS.pop(key, None)
+    _LAST_FACTORS[key] = best.durations / base
+    while len(_LAST_FACTORS) > FIRST_BASES:  # a payload per key: keep the latest
+        _LAST_FACTORS.pop(next(iter(_LAST_FACTORS)))
     return best
 
 
