@@ -17,7 +17,7 @@ from delta_balance import load_robot
 from delta_balance.planning.com_arch_plots import arch_paths, plot_arch_paths
 from delta_balance.planning.pick_place import BUDGET, random_requests
 
-COUNT = 4
+COUNT = 7
 SEED = 20
 
 
@@ -33,6 +33,7 @@ def main(path='doc/com_arch_paths.png'):
         print(f'  {row:10s} median {1e3 * statistics.median(times):8.1f} ms, largest '
               f'{1e3 * max(times):8.1f} ms; {rate:.1f} picks/min, force on the frame <= '
               f'{force:.1f} N')
+        print(f'  {"":10s} each, s: {" ".join(f"{seconds:.2f}" for seconds in times)}')
     paths = arch_paths(robot)
     plot_arch_paths(paths, path)
     for row, plan in paths['plans'].items():
