@@ -403,8 +403,10 @@ def shortest_durations(problem, lowest):
         if passed and (best is None or solution.durations.sum() < best.durations.sum()):
             best = solution
         if len(base) == 1:
-            failed, passing = ((max(failed, factors[0]), passing) if not passed
-                               else (failed, min(passing, factors[0])))
+            if passed:
+                passing = min(passing, factors[0])
+            else:
+                failed = max(failed, factors[0])
             if passing <= failed * (1.0 + SCALE_TOLERANCE):
                 return _kept(key, best, base)
         history.append((factors, peaks))
