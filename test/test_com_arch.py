@@ -51,6 +51,21 @@ def test_the_corridor_says_how_far_the_tool_is_outside():
     assert outside == pytest.approx(expected, abs=1e-12)
 
 
+def test_the_windows_mirror_and_leave_the_ends_in_their_columns():
+    """
+    The windows mirror in time, the end in the place column's only, as the start in the pick's.
+
+    On a grid coarser than the gate the end is the first sample after t2; it is below the
+    floor by the lift, so in the floor's window it made every LP infeasible.
+    """
+    corridor = Corridor(np.array([0.0, 0.0, -1.0]), np.array([0.3, 0.0, -1.0]), 0.025, 0.005)
+    windows = corridor.windows(np.linspace(0.0, 1.0, 97), 0.01)
+    assert windows[:, 0].tolist() == [True, False, False]
+    assert windows[:, -1].tolist() == [False, False, True]
+    assert (windows[::-1, ::-1] == windows).all()
+    assert windows.sum(axis=1).tolist() == [2, 95, 2]  # the gates' samples in two windows
+
+
 def test_a_straight_corridor_gives_the_straight_arch_law(robot):
     """
     Reduction: no lift and columns 0.2 mm wide leave the line pick -> place as the lowest path.

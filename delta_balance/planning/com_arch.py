@@ -98,10 +98,13 @@ class Corridor:
         """
         Return which window each sample at ``tau`` (N,) is in, (3, N): pick, floor, place.
 
-        The sample at each gate is in both windows it separates.
+        The samples nearest each gate in its column's window are in both windows it
+        separates: the first at or after t1 and, mirrored, the last at or before t2 (never
+        the end, which is below the floor by the lift).
         """
         index = np.arange(len(tau))
-        first, last = np.searchsorted(tau, [gate, 1.0 - gate])
+        first = np.searchsorted(tau, gate)
+        last = np.searchsorted(tau, 1.0 - gate, side='right') - 1
         return np.array([index <= first, (index >= first) & (index <= last), index >= last])
 
     def outside(self, points, windows, wall_margin=0.0):
