@@ -3,9 +3,10 @@
 from dataclasses import replace
 
 from delta_balance import PlanningError
+from delta_balance.planning import shaped_arch as shaped_arch_module
 from delta_balance.planning.arch import Arch, CornerPath, make_arch
 from delta_balance.planning.com_arch import (arch_corridor, com_arch, Corridor,
-                                             CORRIDOR_TOLERANCE, knot_integrals)
+                                             CORRIDOR_TOLERANCE, knot_integrals, KNOTS)
 from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, frame_force, FRAME_MARGIN,
                                                LIFT, OBJECT_MASS, standard_cycle)
 from delta_balance.planning.planner import check_limits
@@ -66,15 +67,16 @@ def test_the_windows_mirror_and_leave_the_ends_in_their_columns():
     assert windows.sum(axis=1).tolist() == [2, 95, 2]  # the gates' samples in two windows
 
 
-def test_a_straight_corridor_gives_the_straight_arch_law(robot):
+def test_a_straight_corridor_gives_the_straight_arch_law(robot, monkeypatch):
     """
     Reduction: no lift and columns 0.2 mm wide leave the line pick -> place as the lowest path.
 
-    The frame-still law on it is com_shaped's one segment (shaped_arch): rising off the line
-    gains nothing, and the duration is the same to 1 %.
+    The frame-still law on it is com_shaped's one segment (shaped_arch) on as many knots:
+    rising off the line gains nothing, and the duration is the same to 1 %.
     """
     pick, place = np.array([-0.1525, 0.0, -1.0]), np.array([0.1525, 0.0, -1.0])
     plan, = com_arch(robot, Arch(pick, place, 1e-6), OBJECT_MASS, BUDGET, 2e-4, gate=0.01)
+    monkeypatch.setattr(shaped_arch_module, 'ARCH_KNOTS', KNOTS)
     shaped, = shaped_arch(robot, [(pick, place)], OBJECT_MASS, BUDGET)
     assert plan.duration == pytest.approx(shaped.duration, rel=0.01)
 

@@ -35,7 +35,7 @@ import highspy
 import numpy as np
 
 PROFILE = 'com_arch'
-KNOTS = 48
+KNOTS = 24
 """Intervals of S'' over the arch, in time."""
 WALL_MARGIN = 1e-4
 """m the linearised tool keeps inside a column's wall, for the linearisation's error."""
@@ -279,6 +279,8 @@ class _ArchLP:
         self.highs.setOptionValue('output_flag', False)
         self.highs.setOptionValue('presolve', 'off')
         self.highs.setOptionValue('threads', 1)
+        # Devex pricing: on these dense rows steepest edge's weights cost more than they save.
+        self.highs.setOptionValue('simplex_dual_edge_weight_strategy', 1)
 
     def use_gate(self, gate):
         """
