@@ -8,18 +8,23 @@ condition with a generous timeout, never a sleep.
 """
 
 import math
+import threading
 import time
 
 from delta_balance import plan_move
 from delta_balance import protocol
 from delta_balance.model.kinematics import forward_kinematics, inverse_kinematics
 from delta_balance.model.mass_model import centre_of_mass, PointMasses
-from delta_balance.nodes import support
+from delta_balance.nodes import planner_node, support
 from delta_balance.nodes.cycle_request import cycle_message
 from delta_balance.nodes.planner_node import PlannerNode
 from delta_balance.planning.paper import PAPER_MOVE, summary
-from delta_balance.planning.pick_place import BUDGET, LIFT, OBJECT_MASS, standard_cycle
+from delta_balance.planning.pick_place import (BUDGET, frame_force, FRAME_MARGIN, LIFT,
+                                               OBJECT_MASS, pick_place_timeline,
+                                               standard_cycle)
 from delta_balance.planning.planner import LimitError
+from delta_balance.planning.planner_queue import CYCLE_LEAD, plan_request
+from delta_balance.protocol import Key
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -71,6 +76,8 @@ class Cell(Node):
                                                   support.SENSOR_DATA)
         self.sim_status = self.create_publisher(DiagnosticArray, protocol.SIM_STATUS,
                                                 support.RELIABLE)
+        self.cycles = self.create_publisher(MultiDOFJointState, protocol.CYCLE,
+                                            support.RELIABLE)
         self.state = self.joint_state_at(robot.home)
         self.states_sent = 0
         self.create_timer(STATE_PERIOD, self._publish_state)
@@ -124,6 +131,7 @@ class Cell(Node):
             Parameter(name, value=value) for name, value in parameters.items()])
         self.spinner.add_node(planner)
         self.spin_until(lambda: self.goals.get_subscription_count() > 0
+                        and self.cycles.get_subscription_count() > 0
                         and self.count_publishers(self.resolve_topic_name(
                             protocol.PLANNER_STATUS)) > 0
                         and self.count_publishers(self.resolve_topic_name(
@@ -151,6 +159,28 @@ class Cell(Node):
             self.last_trajectory(sum(array.status[0].level == DiagnosticStatus.OK
                                      for array in self.statuses))
         return protocol.status_dict(status)
+
+    def set_sim_clock(self, stamp_ns):
+        """Stamp the sim's joint states at ``stamp_ns``; wait until the planner has one."""
+        self.state.header.stamp = support.time_message(stamp_ns)
+        sent = self.states_sent  # a few states after: the planner has one of them
+        self.spin_until(lambda: self.states_sent > sent + 3, 'joint states at that time')
+
+    def request_cycle(self, pick, place):
+        """Publish a cycle request; return its answer's values, which must say queued."""
+        seen = len(self.statuses)
+        self.cycles.publish(cycle_message(pick, place, LIFT, OBJECT_MASS))
+        return self.cycle_answer(seen)
+
+    def cycle_answer(self, seen):
+        """Return the values of the first cycle answer after ``seen`` statuses: queued."""
+        def answer():  # after the planned moves' statuses of the request before, if any
+            return next((status for array in self.statuses[seen:] for status in array.status
+                         if status.message != 'planned'), None)
+        self.spin_until(lambda: answer() is not None, 'the answer to the request')
+        status = answer()
+        assert status.message == 'queued', status.message
+        return protocol.status_values(status)
 
     def send_payload(self, mass):
         """Publish a payload; wait until the planner has it."""
@@ -474,37 +504,21 @@ def test_cycles_are_stamped_and_chained_by_the_sim_s_clock(cell, robot):
     The first request starts 0.1 s after its planning by that clock, the next is chained to
     it; once the sim's clock has passed their end, the next one starts a new chain.
     """
-    cycles = cell.create_publisher(MultiDOFJointState, protocol.CYCLE, support.RELIABLE)
     cell.start_planner(profile='com_bangbang', max_shaking_force=BUDGET)
-    cell.spin_until(lambda: cycles.get_subscription_count() > 0, 'the cycle reader')
     pick, place = standard_cycle(robot)
 
-    def set_sim_clock(seconds):
-        cell.state.header.stamp = support.time_message(round(seconds * support.NANOSECONDS))
-        sent = cell.states_sent  # a few states after: the planner has one of them
-        cell.spin_until(lambda: cell.states_sent > sent + 3, 'joint states at that time')
-
     def request():
-        seen = len(cell.statuses)
-        cycles.publish(cycle_message(pick, place, LIFT, OBJECT_MASS))
-
-        def answer():  # after the planned moves' statuses of the request before, if any
-            return next((status for array in cell.statuses[seen:] for status in array.status
-                         if status.message != 'planned'), None)
-        cell.spin_until(lambda: answer() is not None, 'the answer to the request')
-        status = answer()
-        assert status.message == 'queued', status.message
-        values = protocol.status_values(status)
+        values = cell.request_cycle(pick, place)
         return float(values['start_time']), float(values['duration'])
 
     sim_time = time.time() - 10.0
-    set_sim_clock(sim_time)
+    cell.set_sim_clock(round(sim_time * support.NANOSECONDS))
     first_start, first_duration = request()
     assert first_start == pytest.approx(sim_time + 0.1, abs=1e-6)  # CYCLE_LEAD after it
     second_start, second_duration = request()
     assert second_start == pytest.approx(first_start + first_duration, abs=1e-6)
-    set_sim_clock(second_start + second_duration + 0.01)  # the queued moves have run
-    third_start, _ = request()
+    cell.set_sim_clock(round((second_start + second_duration + 0.01) * support.NANOSECONDS))
+    third_start, _ = request()  # the queued moves have run
     assert third_start == pytest.approx(second_start + second_duration + 0.11, abs=1e-6)
 
     # Each move's status names its trajectory (the same cycle again, stamped anew: another)
@@ -518,3 +532,57 @@ def test_cycles_are_stamped_and_chained_by_the_sim_s_clock(cell, robot):
     assert digests == [protocol.trajectory_digest(trajectory)
                        for trajectory in cell.trajectories]
     assert len(set(digests)) == moves
+
+
+def test_a_request_whose_plan_missed_its_ringing_is_planned_again_from_rest(cell, robot,
+                                                                            monkeypatch):
+    """
+    The second request is planned on the ringing that the first leaves at its start.
+
+    Its plan comes when the sim's clock has passed that start by enough for the ringing to
+    push the frame over the budget: the planner plans it again from rest, and queues it to
+    start once the frame is at rest.
+    """
+    keys, plans, starts = [], [], []
+    entered, moved_on = threading.Event(), threading.Event()
+
+    def plan_late(planned_robot, *key):
+        keys.append(key)
+        plans.append(plan_request(planned_robot, *key))
+        if len(keys) == 2:  # the test moves the sim's clock on meanwhile
+            entered.set()
+            assert moved_on.wait(TIMEOUT)
+        return plans[-1]
+
+    monkeypatch.setattr(planner_node, 'plan_request', plan_late)
+    planner = cell.start_planner(profile='com_shaped', max_shaking_force=BUDGET)
+    chain, request_key = planner._chain, planner._chain.request_key
+
+    def keep_start(*arguments, **options):
+        starts.append(request_key(*arguments, **options))
+        return starts[-1]
+
+    monkeypatch.setattr(chain, 'request_key', keep_start)
+    pick, place = standard_cycle(robot)
+    cell.set_sim_clock(round((time.time() - 10.0) * support.NANOSECONDS))
+    cell.request_cycle(pick, place)
+    seen = len(cell.statuses)
+    cell.cycles.publish(cycle_message(pick, place, LIFT, OBJECT_MASS))
+    cell.spin_until(entered.is_set, 'the second request planned')
+    planned_ns, (*_, ringing) = starts[1]
+    assert ringing is not None
+
+    def frame_force_from(start_ns):
+        return frame_force(robot.frame, *pick_place_timeline(plans[1], 1),
+                           chain.ringing_at(start_ns, BUDGET, 0.0))
+    late_ns = next(planned_ns + delay for delay in range(0, 100_000_000, 1_000_000)
+                   if frame_force_from(planned_ns + delay) > BUDGET * (1.0 + FRAME_MARGIN))
+    rest_ns = chain.rest_ns(late_ns, BUDGET, 0.0)
+    cell.set_sim_clock(late_ns - round(CYCLE_LEAD * support.NANOSECONDS))
+    moved_on.set()
+    values = cell.cycle_answer(seen)
+    assert len(keys) == 3 and keys[2][-1] is None  # planned again, from rest
+    assert float(values[Key.START_TIME]) == pytest.approx(rest_ns / support.NANOSECONDS,
+                                                          abs=1e-6)
+    assert float(values[Key.PREDICTED + Key.FRAME_FORCE]) == pytest.approx(plans[2].frame_force)
+    assert plans[2].frame_force <= BUDGET * (1.0 + FRAME_MARGIN)

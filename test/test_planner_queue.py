@@ -3,11 +3,13 @@
 from types import SimpleNamespace
 
 from delta_balance.errors import DeltaBalanceError
-from delta_balance.planning.pick_place import plan_pick_place
+from delta_balance.planning.pick_place import (frame_force, FRAME_MARGIN,
+                                               pick_place_timeline, plan_pick_place)
 from delta_balance.planning.planner_queue import (ALLOWANCE_FACTOR, CYCLE_LEAD, CycleChain,
-                                                  IN_FLIGHT_GRACE, NotReady,
-                                                  PLANNING_ALLOWANCE, PLANNING_TIMES_KEPT,
-                                                  PlanningQueue, RecentPlans, ringing_key,
+                                                  IN_FLIGHT_GRACE, MissedStart, NotReady,
+                                                  plan_request, PLANNING_ALLOWANCE,
+                                                  PLANNING_TIMES_KEPT, PlanningQueue,
+                                                  RecentPlans, REST_RESOLUTION, ringing_key,
                                                   SAME_POINT)
 import numpy as np
 import pytest
@@ -310,7 +312,54 @@ def test_a_request_slow_to_plan_is_planned_from_rest_and_starts_once_the_frame_i
     clock.advance(5.0)
     rested = plan_pick_place(robot, place, pick, place, 0.02, 0.1, 40.0)
     assert chain.queue(rested, planned_ns, 40.0, 0.0)[0] == clock.ns + LEAD_NS < planned_ns
-    # one planned from rest for a later start, the frame ringing before it: it waits
+    # one planned from rest for a later start, the frame ringing before it: it starts as
+    # soon as the frame is at rest
     end_ns = chain.cycle_end[0]
-    assert chain.ringing_at(end_ns, 40.0, 0.0) is not None
-    assert chain.queue(rested, end_ns + 10 * NS, 40.0, 0.0)[0] == end_ns + 10 * NS
+    rest_ns = chain.rest_ns(end_ns, 40.0, 0.0)
+    assert_first_at_rest(chain, end_ns, rest_ns)
+    assert end_ns < rest_ns < end_ns + 10 * NS
+    assert chain.queue(rested, end_ns + 10 * NS, 40.0, 0.0)[0] == rest_ns
+
+
+def assert_first_at_rest(chain, stamp_ns, rest_ns):
+    """Check that the frame rings at ``stamp_ns`` and until ``rest_ns``, then rests."""
+    assert chain.ringing_at(stamp_ns, 40.0, 0.0) is not None
+    assert chain.ringing_at(rest_ns - round(REST_RESOLUTION * NS), 40.0, 0.0) is not None
+    assert chain.ringing_at(rest_ns, 40.0, 0.0) is None
+    assert chain.rest_ns(rest_ns, 40.0, 0.0) == rest_ns
+
+
+def test_a_request_that_missed_its_ringing_is_planned_again_from_rest(robot, clock):
+    """Planned on the ringing at its start, it would push on the frame by more if late."""
+    chain = CycleChain(robot, clock.now_ns, clock.monotonic)
+    start, pick, place = robot.home, (0.05, 0.0, -1.05), (-0.05, 0.0, -1.05)
+    chain.queue(plan_pick_place(robot, start, pick, place, 0.02, 0.1, 40.0),
+                clock.ns + LEAD_NS, 40.0, 0.0)
+    queued_end = chain.cycle_end
+    arguments = (place, pick, place, 0.02, 0.1, 40.0, 'com_shaped', 0.0, 0.1, 1000.0)
+    planned_ns, key = chain.request_key(*arguments)
+    assert key[-1] is not None  # planned on the ringing at its start
+    request = plan_request(robot, *key)
+    assert request.frame_force <= 40.0 * (1.0 + FRAME_MARGIN)
+    # the planning took 8 ms longer than allowed: the ringing then pushes it over the budget
+    late_ns = planned_ns + 8_000_000
+    clock.ns = late_ns - LEAD_NS
+    late = frame_force(robot.frame, *pick_place_timeline(request, 1),
+                       chain.ringing_at(late_ns, 40.0, 0.0))
+    assert late > 40.0 * (1.0 + FRAME_MARGIN)
+    with pytest.raises(MissedStart, match=f'pushing on the frame by {late:.1f} N'):
+        chain.queue(request, planned_ns, 40.0, 0.0)
+    assert chain.cycle_end == queued_end  # nothing queued
+    rest_ns, key = chain.request_key(*arguments, from_rest=True)
+    assert_first_at_rest(chain, late_ns, rest_ns)
+    assert key[-1] is None
+    rested = plan_request(robot, *key)
+    assert chain.queue(rested, rest_ns, 40.0, 0.0) == (rest_ns, rested.frame_force)
+    assert rested.frame_force <= 40.0 * (1.0 + FRAME_MARGIN)
+
+
+def test_a_frame_at_rest_or_absent_is_at_rest_at_once(robot, clock, chain):
+    rigid = chain.rest_ns(clock.ns, 40.0, 0.0)
+    assert rigid == clock.ns  # no frame
+    framed = CycleChain(robot, clock.now_ns, clock.monotonic)
+    assert framed.rest_ns(clock.ns, 40.0, 0.0) == clock.ns  # nothing has moved it

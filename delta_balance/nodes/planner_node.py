@@ -30,8 +30,8 @@ from delta_balance.nodes.cycle_request import read_cycle_message
 from delta_balance.planning.move import plan_move
 from delta_balance.planning.pick_place import CYCLE_ONLY_PROFILES, DWELL, PLANNER_PROFILES
 from delta_balance.planning.planner import PROFILES
-from delta_balance.planning.planner_queue import (CycleChain, NotReady, plan_request,
-                                                  PlanningQueue, RecentPlans)
+from delta_balance.planning.planner_queue import (CycleChain, MissedStart, NotReady,
+                                                  plan_request, PlanningQueue, RecentPlans)
 from delta_balance.protocol import Event, Key, Source
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
@@ -221,30 +221,42 @@ class PlannerNode(Node):
         except DeltaBalanceError as error:
             self._refuse_cycle(values, error)
             return
-        start_ns, key = self._chain.request_key(
-            start, pick, place, lift, object_mass, budget, profile, self._payload,
-            self._parameter('dwell'), self._parameter('sample_rate'))
+        self._plan_cycle(values, (start, pick, place, lift, object_mass, budget, profile,
+                                  self._payload, self._parameter('dwell'),
+                                  self._parameter('sample_rate')))
+
+    def _plan_cycle(self, values, request, from_rest=False):
+        """Plan a request (request_key's arguments) to start where the chain says."""
+        start_ns, key = self._chain.request_key(*request, from_rest=from_rest)
         since = None if self._requests.get(key) is not None else time.monotonic()
         self._queue.plan_then(self._requests, functools.partial(plan_request, self.robot), key,
-                              functools.partial(self._queue_cycle, values, start_ns, since),
+                              functools.partial(self._queue_cycle, values, start_ns, since,
+                                                request),
                               functools.partial(self._refuse_cycle, values))
 
     def _refuse_cycle(self, values, error):
         self._refuse(f'cycle request {values[Key.CYCLE_ID]}', error, values)
 
-    def _queue_cycle(self, values, planned_ns, since, request):
+    def _queue_cycle(self, values, planned_ns, since, request_arguments, request):
         """
         Queue a planned request's moves after those queued before, and say when.
 
         At ``planned_ns``, the start it was planned for, unless the planning did not keep up.
         A request planned in the worker from ``since`` (monotonic s; None: from the cache)
-        tells the chain how long its profile takes to plan.
+        tells the chain how long its profile takes to plan.  One planned on a ringing whose
+        start it missed is planned again, from rest.
         """
         if since is not None:
             self._chain.took(values[Key.PROFILE], time.monotonic() - since)
         self._follow_cycles()  # planning may have taken a while
-        start_ns, frame_force_now = self._chain.queue(request, planned_ns,
-                                                      values['max_shaking_force'], self._payload)
+        try:
+            start_ns, frame_force_now = self._chain.queue(
+                request, planned_ns, values['max_shaking_force'], self._payload)
+        except MissedStart as missed:
+            self.get_logger().info(f'cycle request {values[Key.CYCLE_ID]} planned again, from '
+                                   f'rest: {missed}')
+            self._plan_cycle(values, request_arguments, from_rest=True)
+            return
         values.update(**{Key.START_TIME: start_ns / support.NANOSECONDS,
                          Key.DURATION: request.duration, Key.MOVES: len(request.moves),
                          Key.ATTACH_TIME: start_ns / support.NANOSECONDS + request.attach_time,

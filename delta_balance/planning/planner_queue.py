@@ -17,6 +17,7 @@ from delta_balance.model.frame_response import FrameState, free_force_bound, fre
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.planning.pick_place import (frame_force, FRAME_ROWS, pick_place_timeline,
                                                plan_pick_place)
+from delta_balance.planning.shaped_arch import FRAME_MARGIN
 from delta_balance.protocol import Event
 import numpy as np
 
@@ -39,6 +40,8 @@ PLANNING_TIMES_KEPT = 3
 # Ringing whose free vibration pushes on the frame by less than this share of the budget is
 # taken as rest: the request then needs no PLANNING_ALLOWANCE.
 RINGING_FLOOR = 1e-3
+REST_RESOLUTION = 1e-3  # s: how closely the time the frame comes to rest is found
+MAX_REST_WAIT = 60.0  # s: a frame that rings longer is not waited for
 SAME_POINT = 1e-5  # m: a platform this close to where the last cycle ended is there
 # The frame's ringing that a request is planned with, rounded to RINGING_DECIMALS (in m,
 # and in m/s over RINGING_RATE): far below any residual tolerance, so that a request repeated
@@ -52,6 +55,10 @@ WAITING = 10
 
 class NotReady(DeltaBalanceError):
     """The cell cannot take a move now (no current state, no sim, busy): try again later."""
+
+
+class MissedStart(Exception):
+    """A request planned on the frame's ringing at its start cannot start then."""
 
 
 class RecentPlans:
@@ -238,19 +245,22 @@ class CycleChain:
                    ALLOWANCE_FACTOR * min(self._planning_times.get(profile, [0.0])))
 
     def request_key(self, start, pick, place, lift, object_mass, budget, profile, payload,
-                    dwell, rate):
+                    dwell, rate, from_rest=False):
         """
         Return the stamp a request is planned to start at, ns, and its plan's key.
 
         Planned on the ringing the frame will have at its start: the chain's end, or a start
-        far enough ahead for the planning, unless the frame has come to rest.  The key is
-        what :func:`plan_request` takes, rounded so that a repeated request is the same.
+        far enough ahead for the planning, unless the frame has come to rest; ``from_rest``:
+        planned to start once the frame is at rest.  The key is what :func:`plan_request`
+        takes, rounded so that a repeated request is the same.
         """
         earliest = self._now_ns() + round(CYCLE_LEAD * NANOSECONDS)
         end_ns = 0 if self.cycle_end is None else self.cycle_end[0]
         start_ns = max(end_ns, earliest)
         ringing = None
-        if profile in FRAME_ROWS:
+        if from_rest:
+            start_ns = self.rest_ns(start_ns, budget, payload)
+        elif profile in FRAME_ROWS:
             allowed_ns = earliest + round(self.allowance(profile) * NANOSECONDS)
             if end_ns < allowed_ns and self.ringing_at(start_ns, budget, payload) is not None:
                 start_ns = allowed_ns
@@ -263,29 +273,57 @@ class CycleChain:
         Queue a planned request's moves after those queued before: return its start, ns.
 
         At ``planned_ns``, the start it was planned for, unless the planning did not keep up
-        (without a gap if it did; the moves queued before run on regardless).  Also return
-        the frame force it is predicted to make from the ringing at that start.
+        (without a gap if it did; the moves queued before run on regardless).  A request
+        planned from rest starts as soon as the frame is at rest, if that is sooner.  One
+        planned on the ringing at a start it missed meets another ringing: if that pushes
+        the frame over the budget, MissedStart is raised and nothing is queued (plan it again
+        from rest: :meth:`request_key`).  Also return the frame force it is predicted to make
+        from the ringing at its start.
         """
         self.forget_ended()  # planning may have taken a while
         end_ns = self.cycle_end[0] if self.cycle_end is not None else 0
         ready_ns = max(end_ns, self._now_ns() + round(CYCLE_LEAD * NANOSECONDS))
         start_ns = max(ready_ns, planned_ns)
-        if request.ringing is None and start_ns > ready_ns \
-                and self.ringing_at(ready_ns, budget, payload) is None:
-            start_ns = ready_ns  # planned from rest, and the frame is at rest sooner
+        if request.ringing is None and start_ns > ready_ns:
+            # planned from rest: it starts as soon as the frame is
+            start_ns = max(ready_ns, min(start_ns, self.rest_ns(ready_ns, budget, payload)))
+        frame_force_now = request.frame_force
+        if self.robot.frame is not None and request.ringing is not None \
+                and start_ns != planned_ns:
+            # planned on the ringing at a start it missed: it meets another ringing
+            frame_force_now = frame_force(self.robot.frame, *pick_place_timeline(request, 1),
+                                          self.ringing_at(start_ns, budget, payload))
+            if frame_force_now > budget * (1.0 + FRAME_MARGIN):
+                raise MissedStart(f'planned on the ringing at {planned_ns / NANOSECONDS:.3f} '
+                                  f's, it could start at {start_ns / NANOSECONDS:.3f} s only, '
+                                  f'pushing on the frame by {frame_force_now:.1f} N')
         self.cycle_end = (start_ns + round(request.duration * NANOSECONDS),
                           request.to_place.plan.platform_positions[-1])
         self._last_cycle_end = self.cycle_end[1]
-        frame_force_now = request.frame_force
         if self.robot.frame is not None:
-            # what the frame rings with at the actual start (the plan's, when chained)
             ringing = self.ringing_at(start_ns, budget, payload)
-            if request.ringing is not None and start_ns != planned_ns:
-                frame_force_now = frame_force(self.robot.frame,
-                                              *pick_place_timeline(request, 1), ringing)
             self._frame_end = (self.cycle_end[0], replace(request, ringing=ringing)
                                .ringing_at_end(self.robot.frame))
         return start_ns, frame_force_now
+
+    def rest_ns(self, stamp_ns, budget, payload):
+        """
+        Return the first stamp from ``stamp_ns`` on, ns, at which the frame is at rest.
+
+        As :meth:`ringing_at` says it, within REST_RESOLUTION: the free vibration's bound
+        only decays.  A frame still ringing after MAX_REST_WAIT s (one barely damped) is
+        taken as never resting: ``stamp_ns`` + MAX_REST_WAIT.
+        """
+        resting = self.ringing_at(stamp_ns, budget, payload) is None
+        low, high = stamp_ns, stamp_ns + round(MAX_REST_WAIT * NANOSECONDS)
+        if resting or self.ringing_at(high, budget, payload) is not None:
+            return stamp_ns if resting else high
+        resolution = round(REST_RESOLUTION * NANOSECONDS)
+        while high - low > resolution:
+            middle = (low + high) // 2
+            low, high = (low, middle) if self.ringing_at(middle, budget, payload) is None \
+                else (middle, high)
+        return high
 
     def ringing_at(self, stamp_ns, budget, payload):
         """
