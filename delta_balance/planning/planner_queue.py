@@ -34,7 +34,7 @@ CYCLE_LEAD = 0.1
 PLANNING_ALLOWANCE = 0.5
 # A profile whose plans take longer is allowed this times the quickest of its last
 # PLANNING_TIMES_KEPT plans (a first plan, its caches cold, takes longer): a com_arch
-# request, seconds to plan, is then planned from a frame at rest, and starts once it is.
+# request, about a second to plan, is then planned that far ahead, often from rest.
 ALLOWANCE_FACTOR = 1.5
 PLANNING_TIMES_KEPT = 3
 # Ringing whose free vibration pushes on the frame by less than this share of the budget is
