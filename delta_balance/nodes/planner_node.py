@@ -225,19 +225,19 @@ class PlannerNode(Node):
                                   self._payload, self._parameter('dwell'),
                                   self._parameter('sample_rate')))
 
-    def _plan_cycle(self, values, request, from_rest=False):
-        """Plan a request (request_key's arguments) to start where the chain says."""
-        start_ns, key = self._chain.request_key(*request, from_rest=from_rest)
+    def _plan_cycle(self, values, arguments, from_rest=False):
+        """Plan a request (request_key's ``arguments``) to start where the chain says."""
+        start_ns, key = self._chain.request_key(*arguments, from_rest=from_rest)
         since = None if self._requests.get(key) is not None else time.monotonic()
         self._queue.plan_then(self._requests, functools.partial(plan_request, self.robot), key,
                               functools.partial(self._queue_cycle, values, start_ns, since,
-                                                request),
+                                                arguments),
                               functools.partial(self._refuse_cycle, values))
 
     def _refuse_cycle(self, values, error):
         self._refuse(f'cycle request {values[Key.CYCLE_ID]}', error, values)
 
-    def _queue_cycle(self, values, planned_ns, since, request_arguments, request):
+    def _queue_cycle(self, values, planned_ns, since, arguments, request):
         """
         Queue a planned request's moves after those queued before, and say when.
 
@@ -255,7 +255,7 @@ class PlannerNode(Node):
         except MissedStart as missed:
             self.get_logger().info(f'cycle request {values[Key.CYCLE_ID]} planned again, from '
                                    f'rest: {missed}')
-            self._plan_cycle(values, request_arguments, from_rest=True)
+            self._plan_cycle(values, arguments, from_rest=True)
             return
         values.update(**{Key.START_TIME: start_ns / support.NANOSECONDS,
                          Key.DURATION: request.duration, Key.MOVES: len(request.moves),

@@ -286,7 +286,7 @@ class CycleChain:
         start_ns = max(ready_ns, planned_ns)
         if request.ringing is None and start_ns > ready_ns:
             # planned from rest: it starts as soon as the frame is
-            start_ns = max(ready_ns, min(start_ns, self.rest_ns(ready_ns, budget, payload)))
+            start_ns = min(start_ns, self.rest_ns(ready_ns, budget, payload))
         frame_force_now = request.frame_force
         if self.robot.frame is not None and request.ringing is not None \
                 and start_ns != planned_ns:
@@ -314,10 +314,11 @@ class CycleChain:
         only decays.  A frame still ringing after MAX_REST_WAIT s (one barely damped) is
         taken as never resting: ``stamp_ns`` + MAX_REST_WAIT.
         """
-        resting = self.ringing_at(stamp_ns, budget, payload) is None
+        if self.ringing_at(stamp_ns, budget, payload) is None:
+            return stamp_ns
         low, high = stamp_ns, stamp_ns + round(MAX_REST_WAIT * NANOSECONDS)
-        if resting or self.ringing_at(high, budget, payload) is not None:
-            return stamp_ns if resting else high
+        if self.ringing_at(high, budget, payload) is not None:
+            return high
         resolution = round(REST_RESOLUTION * NANOSECONDS)
         while high - low > resolution:
             middle = (low + high) // 2
