@@ -6,7 +6,8 @@ from delta_balance import PlanningError
 from delta_balance.planning import shaped_arch as shaped_arch_module
 from delta_balance.planning.arch import Arch, CornerPath, make_arch
 from delta_balance.planning.com_arch import (arch_corridor, com_arch, Corridor,
-                                             CORRIDOR_TOLERANCE, knot_integrals, KNOTS)
+                                             CORRIDOR_TOLERANCE, force_cut_points,
+                                             FORCE_CUT_STRIDE, knot_integrals, KNOTS)
 from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, frame_force, FRAME_MARGIN,
                                                LIFT, OBJECT_MASS, standard_cycle)
 from delta_balance.planning.planner import check_limits
@@ -65,6 +66,18 @@ def test_the_windows_mirror_and_leave_the_ends_in_their_columns():
     assert windows[:, -1].tolist() == [False, False, True]
     assert (windows[::-1, ::-1] == windows).all()
     assert windows.sum(axis=1).tolist() == [2, 95, 2]  # the gates' samples in two windows
+
+
+def test_a_round_cuts_every_broken_peak_and_thins_its_neighbours():
+    """Two humps over the bound: both maxima are cut, their shoulders FORCE_CUT_STRIDE apart."""
+    points = np.arange(40)
+    norms = 1.0 + 0.1 * np.cos(2.0 * np.pi * (points - 7.0) / 20.0)  # maxima at 7 and 27
+    cut = force_cut_points(norms, 1.05)
+    broken = np.flatnonzero(norms > 1.05)
+    assert {7, 27} <= set(cut) <= set(broken)
+    assert set(cut) - {7, 27} == set(broken[broken % FORCE_CUT_STRIDE == 0])
+    assert len(cut) < len(broken)
+    assert force_cut_points(norms, 1.2).size == 0
 
 
 def test_a_straight_corridor_gives_the_straight_arch_law(robot, monkeypatch):

@@ -54,7 +54,18 @@ GATE_STEPS = 8
 ROW_TOLERANCE = 1e-9
 """A held-back row broken by more than this (its own units) joins the LP's working set."""
 INITIAL_ROW_STEP = 4
-"""The LP's first force and corridor rows are on a grid this many times finer than the knots."""
+"""
+The LP's first corridor rows are on a grid this many times finer than the knots, its first
+force rows at the knots.  Each force row costs the dual simplex on every iteration; the
+denser corridor keeps the first linearisations' tool off the walls, and the sequential LP
+then ends on shorter arches.
+"""
+FORCE_CUT_STRIDE = 4
+"""
+Of the points whose force breaks the LP's peak, the local maxima of its norm and every this
+many points are cut: broken neighbours would add nearly the same rows, each costing the dual
+simplex on every later iteration.
+"""
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 _E_Z = np.array([0.0, 0.0, 1.0])
 
@@ -246,6 +257,14 @@ class _Model:
     checked: list
 
 
+def force_cut_points(norms, bound):
+    """Return which points to cut: those with the force's ``norms`` (P,) over ``bound``."""
+    padded = np.pad(norms, 1, constant_values=-np.inf)
+    peaks = (norms >= padded[:-2]) & (norms >= padded[2:])
+    peaks[::FORCE_CUT_STRIDE] = True
+    return np.flatnonzero(peaks & (norms > bound))
+
+
 def _row_counts(cuts):
     """Return how many LP rows each cut has: a row a point, or POLYGON_SIDES a frequency."""
     return [len(cut[2]) * POLYGON_SIDES if cut[0] == 'band' else len(cut[1]) for cut in cuts]
@@ -293,10 +312,12 @@ class _ArchLP:
         carried = [cut for cut in self.binding_cuts() if cut[0] == 'force']
         self.gate = gate
         self.reference = (np.array([0.0, gate, 1.0 - gate, 1.0]), self.corridor.corners)
+        knots = np.linspace(0.0, 1.0, KNOTS + 1)
         tau = np.linspace(0.0, 1.0, KNOTS * INITIAL_ROW_STEP + 1)
         directions = np.vstack([np.eye(3), -np.eye(3)])
         self.cuts = [cut for cut in self.cuts if cut[0] == 'band'] + [
-            ('force', np.repeat(tau, len(directions)), np.tile(directions, (len(tau), 1)), None),
+            ('force', np.repeat(knots, len(directions)), np.tile(directions, (len(knots), 1)),
+             None),
             ('corridor', *self.corridor.walls(self.corridor.windows(tau, gate), tau))]
         self.active = None
         if carried:
@@ -363,7 +384,7 @@ class _ArchLP:
             tool = model.tool @ values + model.tool_offset
             known = len(self.cuts)
             norms = np.linalg.norm(force, axis=1)
-            broken = np.flatnonzero(norms > peak * (1.0 + ARCH_FORCE_TOLERANCE))
+            broken = force_cut_points(norms, peak * (1.0 + ARCH_FORCE_TOLERANCE))
             if len(broken):
                 self.cuts.append(('force', model.points[broken],
                                   force[broken] / norms[broken, None], None))
@@ -374,10 +395,10 @@ class _ArchLP:
             if len(self.cuts) == known:
                 self.active = working[self._binding(len(model.rest))]
                 return self._solution(model, durations, values, norms, tool)
-            held = np.setdiff1d(np.arange(len(pool)), working)
-            held = held[pool[held] @ np.r_[values, peak] > upper[held] + ROW_TOLERANCE]
+            held = pool @ np.r_[values, peak] > upper + ROW_TOLERANCE
+            held[working] = False
             new, new_upper = self._pool(model, self.cuts[known:])
-            added = np.r_[held, len(pool) + np.arange(len(new))].astype(int)
+            added = np.r_[np.flatnonzero(held), len(pool) + np.arange(len(new))]
             pool, upper = np.vstack([pool, new]), np.r_[upper, new_upper]
             working = np.r_[working, added]
             self.highs.addRows(len(added), np.full(len(added), -highspy.kHighsInf),
