@@ -144,6 +144,9 @@ def test_com_arch_plans_cycle_requests_over_the_topics(cell, robot):
     assert len(report.moves) == sum(int(request[Key.MOVES]) for request in report.requests)
     assert all(move[Key.INTERRUPTED] == 'false' and move[Key.PROFILE] == 'com_arch'
                for move in report.moves)
-    assert report.figure(Key.PREDICTED + Key.FRAME_FORCE, report.requests) <= 1.005 * BUDGET
+    moves = [(move[Key.PEAK_FORCE], move[Key.PREDICTED_PEAK_FORCE]) for move in report.moves]
+    assert report.figure(Key.PREDICTED + Key.FRAME_FORCE, report.requests) <= 1.005 * BUDGET, \
+        report.lines()
     assert report.figure(Key.PEAK_FORCE) <= 1.005 * report.figure(Key.PREDICTED_PEAK_FORCE,
-                                                                  report.requests)
+                                                                  report.requests), \
+        (report.lines(), 'each move, measured and planned, N:', moves)
