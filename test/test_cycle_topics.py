@@ -68,8 +68,9 @@ def test_every_bad_cycle_request_is_refused_and_a_valid_one_runs_after(cell, rob
     assert queued['message'] == Event.QUEUED, queued
     moves = sum(int(answer[Key.MOVES]) for answer in log.answers
                 if answer['message'] == Event.QUEUED)
-    cell.spin_until(lambda: log.read() and len(log.done) == moves,
-                    'the valid requests to run', ANSWER_TIMEOUT)
+    cell.spin_until(lambda: log.read() and len(log.done) == moves
+                    and log.let_go(float(queued[Key.RELEASE_TIME])),
+                    'the valid requests to run and the object to be let go', ANSWER_TIMEOUT)
     assert log.object_changes[-2:] == [pytest.approx((float(queued[Key.ATTACH_TIME]),
                                                       OBJECT_MASS), abs=2e-3),
                                        pytest.approx((float(queued[Key.RELEASE_TIME]), 0.0),

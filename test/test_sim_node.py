@@ -67,7 +67,7 @@ def test_future_stamp_starts_then(make_probe, robot):
     start_ns = probe.sim.now_ns() + 20 * NANOSECONDS
     accepted = probe.send(hold_message(robot, probe.joint_state.position, stamp_ns=start_ns))
     executing = probe.status(accepted['trajectory_id'], 'executing')
-    assert accepted['stamp'] < start_ns <= executing['stamp'] < start_ns + NANOSECONDS // rate
+    assert accepted['stamp'] < start_ns - NANOSECONDS // rate < executing['stamp'] <= start_ns
 
 
 def bad_trajectories(robot, current):
@@ -298,7 +298,7 @@ def test_a_trajectory_stamped_after_the_one_queued_is_queued_and_starts_at_its_s
     """
     The sim queues future-stamped moves back to back, and carries the scheduled object.
 
-    Each starts at the first step at or after its stamp; one stamped before the end of the
+    Each starts at the step that holds its stamp; one stamped before the end of the
     last one queued is refused; the object goes on and comes off at its scheduled stamps.
     """
     probe = make_probe(real_time=True, rate=1000.0)
@@ -320,7 +320,7 @@ def test_a_trajectory_stamped_after_the_one_queued_is_queued_and_starts_at_its_s
     step_ns = 1_000_000
     for answer, stamp_ns, payload in ((first, first_ns, 0.0), (second, second_ns, 2.0)):
         executing = probe.status(answer['trajectory_id'], 'executing')
-        assert 0 <= executing['stamp'] - stamp_ns < step_ns
+        assert -step_ns < executing['stamp'] - stamp_ns <= 0
         assert float(executing['payload']) == payload
 
     def carrying():

@@ -54,16 +54,33 @@ def test_an_unstamped_trajectory_runs_from_the_next_step_to_its_end(queue, made)
     assert execution.chain_end_ns == 5 * NS + 7 + 2 * STEP_NS
 
 
-def test_a_future_stamped_trajectory_starts_at_the_first_step_at_or_after_its_stamp(queue,
-                                                                                    made):
+def test_a_future_stamped_trajectory_starts_at_the_step_that_holds_its_stamp(queue, made):
     stamp = 2 * NS + STEP_NS // 2
     execution, _ = queue.accept(stamp, NS, 'here', 0.0, made.make(0.001, 'there'))
     assert execution.start_ns == stamp
     steps = run(queue, 2 * NS - STEP_NS, 2 * NS + 3 * STEP_NS)
-    # 2 s - 1 ms and 2 s are before the stamp: the robot holds
-    assert steps == [None, None, (1, 0.0, True, False), (1, 0.001, False, True)]
-    assert execution.start_ns == 2 * NS + STEP_NS  # t = 0 at that step
+    # 2 s - 1 ms ends before the stamp: the robot holds; the step at 2 s holds the stamp
+    assert steps == [None, (1, 0.0, True, False), (1, 0.001, False, True), None]
+    assert execution.start_ns == 2 * NS  # t = 0 at that step
     assert execution.chain_end_ns == stamp + STEP_NS  # by its stamp
+
+
+def test_a_trajectory_stamped_between_steps_has_moved_its_last_before_its_stamped_end(queue,
+                                                                                      made):
+    """
+    What is scheduled at its stamped end (the object at a pick) comes after its last motion.
+
+    Stamped 0.7 ms before a step, it ran from that step, 0.3 ms late, and its motion over
+    its last 0.3 ms reached into the step at its stamped end: the object then rode on a
+    platform still braking.
+    """
+    stamp, duration = 10 * STEP_NS + 3 * STEP_NS // 10, 0.0053
+    queue.accept(stamp, 0, 'here', 0.0, made.make(duration, 'there'))
+    steps = run(queue, 0, 20 * STEP_NS)
+    moving = [index * STEP_NS for index, step in enumerate(steps)
+              if step is not None and step[1] < duration]
+    assert moving[0] <= stamp < moving[0] + STEP_NS
+    assert moving[-1] < stamp + round(duration * NS)  # the step at the end is after it
 
 
 def test_a_trajectory_stamped_in_the_past_starts_at_once(queue, made):

@@ -53,6 +53,7 @@ HOMING_ANSWER_TIMEOUT = 2.0  # s for the sim's and the monitor's answers to a ho
 # starts, not a flood that depth-10 readers (the monitor's bag) cannot keep up with.
 RETRY_PERIOD = 0.05
 REQUESTS_AHEAD = 2  # cycle requests queued ahead of the one the sim runs: planning never waits
+STAMP_TOLERANCE = 1e-6  # s: one instant in two stamps, each float seconds since the epoch
 
 
 class Unheard(CellError):
@@ -207,8 +208,9 @@ class CellController(Node):
                 sent += 1
             if progress is not None:
                 progress(index + 1, cycles, answer)
-        self.spin_until(lambda: log.read() and len(log.done) >= moves,
-                        f'{SIM} to finish the moves of the last cycle requests',
+        self.spin_until(lambda: log.read() and len(log.done) >= moves
+                        and log.let_go(float(log.answers[-1][Key.RELEASE_TIME])),
+                        f'{SIM} to finish the moves of the last cycle requests and let go',
                         timeout + queued)
         self.spin_until(lambda: log.read() and all(trajectory in log.metrics
                                                    for trajectory, _ in log.executing),
@@ -358,6 +360,15 @@ class CycleLog:
         self.answer_stamps, self.sent = [], None
         self.transient = []  # transient refusals of cycle requests, not answers
         self.metrics = {}
+
+    def let_go(self, release):
+        """
+        Return whether the sim has let go of the object at the planned ``release`` (s).
+
+        It does at the first step at or after it, which can come a step after the move's done.
+        """
+        return any(mass == 0.0 and stamp >= release - STAMP_TOLERANCE
+                   for stamp, mass in self.object_changes)
 
     def read(self):
         """Take in what came since the last call; return True."""

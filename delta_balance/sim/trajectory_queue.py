@@ -2,7 +2,10 @@
 The sim's trajectory queue, without ROS: which trajectory runs at each step, and what waits.
 
 As joint_trajectory_controller's rolling branch: a trajectory stamped zero or in the past
-starts at the next step, one stamped ahead at the first step at or after its stamp.  One that
+starts at the next step, one stamped ahead at the step that holds its stamp (the last at or
+before it), so that it has ended by its stamped end, before what is scheduled then (the
+object's mass at a pick, sim_node's object schedule) comes at the first step at or after
+it.  One that
 comes while another runs is queued instead of replacing it, if it is stamped at or after the
 end of the last one accepted (the next of the same chain, which starts when that one ends even
 if it runs late); one that would cut into it is rejected, busy: nothing is blended.  sim_node
@@ -96,7 +99,8 @@ class TrajectoryQueue:
             last_end_ns = None if last is None else last.chain_end_ns
         if last is not None:
             positions = last.trajectory.final_positions
-        # A step of slack: a trajectory starts at the first step at or after its stamp.
+        # A step of slack: one stamped less than a step before the last one's end is the next
+        # of its chain, and starts at the step after that one's last.
         if last is not None and (last_end_ns is None or stamp_ns + self._step_ns <= last_end_ns):
             raise TrajectoryRejected(trajectory_id, (
                 'busy: the trajectory before has not started yet' if last_end_ns is None
@@ -120,14 +124,16 @@ class TrajectoryQueue:
         """
         Return the Step that the physics step starting at ``now_ns`` follows (None: hold).
 
-        Its first step is the first at or after its stamp (t = 0).  After its last step,
-        at or past its duration, the next queued one runs.
+        Its first step is the one whose period holds its stamp, or the next if that has
+        passed (t = 0).  After its last step, at or past its duration, the next queued one
+        runs.
         """
         with self._lock:
             execution = self._running
         if execution is None:
             return None
-        if not execution.started and (execution.start_ns is None or now_ns >= execution.start_ns):
+        if not execution.started and (execution.start_ns is None
+                                      or now_ns + self._step_ns > execution.start_ns):
             execution.start_ns = now_ns
         if now_ns < execution.start_ns:
             return None
