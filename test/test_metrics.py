@@ -1,5 +1,6 @@
 """Shaking metrics without ROS: tare, static moment, moves, buffers, the statuses' values."""
 
+from dataclasses import replace
 import math
 from types import SimpleNamespace
 
@@ -86,6 +87,22 @@ def test_a_constant_tare_would_take_the_weight_shift_for_shaking(robot, plan):
     expected = plan.moving_mass * np.linalg.norm(np.cross(shift, GRAVITY))
     assert constant_tare == pytest.approx(expected, rel=1e-9)
     assert constant_tare > 50.0  # N m, for the paper's move
+
+
+def test_the_tare_leaves_out_the_sample_at_the_start_of_the_rest(robot, plan):
+    """
+    The sample stamped at the move before's done or at an object change is no rest.
+
+    Its step takes the change (the last of the braking, the new weight), which the sim's
+    wrench reads far off: in the tare's mean it put the next move's peak up to 3 % up.
+    """
+    wrench, joints = force_plate(plan)
+    rest_start = wrench.stamp[REST_SAMPLES - 20]
+    wrench.force[REST_SAMPLES - 20] += [0.0, 0.0, 500.0]
+    move = replace(paper_move_record(plan), rest_start=rest_start)
+    metrics = evaluate_move(robot, move, wrench, joints)
+    assert metrics.tare.samples == 19
+    np.testing.assert_allclose(metrics.force, plan.shaking_force, atol=1e-8)
 
 
 def test_joint_states_at_other_times_are_interpolated(robot):

@@ -169,6 +169,23 @@ def test_the_stream_tares_the_rest_to_zero_and_leaves_the_move_s_shaking(robot, 
     assert np.abs(wrench.force[later] - plan.shaking_force[30:] - OFFSET_FORCE).max() > 100.0
 
 
+def test_the_stream_s_tare_leaves_out_the_sample_at_the_start_of_the_rest(robot, plan):
+    """As evaluate_move: the sample at the move before's done or an object change is no rest."""
+    wrench, joints = force_plate(plan)
+    rest = np.flatnonzero(wrench.stamp < START)
+    wrench.force[rest[-20]] += [0.0, 0.0, 500.0]
+    stream = ShakingStream(robot, lag=0.0)
+    feed(stream, wrench, joints, rest, receive_time=0.0)
+    stream.take(now=0.0)
+    move = ExecutedMove(trajectory_id='1', start=START, end=math.nan,
+                        rest_start=wrench.stamp[rest[-20]])
+    stream.moving(move)
+    during = np.flatnonzero(wrench.stamp >= START)
+    feed(stream, wrench, joints, during, receive_time=1.0)
+    _, force, _ = stream.take(now=1.0)
+    np.testing.assert_allclose(force, plan.shaking_force, atol=1e-6)
+
+
 def test_a_new_payload_starts_the_tare_again(robot, plan):
     """
     Rest with 0 kg, then 4 kg: no step of 39 N of weight shows as shaking.

@@ -64,7 +64,8 @@ class ExecutedMove:
     One executed trajectory: stamps of its start and end, and what the planner said.
 
     Samples received before ``epoch`` belong to an earlier run of the simulator; the tare
-    window does not reach back before ``rest_start``, the end of the previous move.
+    window starts after ``rest_start``, the end of the previous move or the object's last
+    change: the sample stamped then is of the step that took the change, not of rest.
     """
 
     trajectory_id: str

@@ -153,7 +153,8 @@ def evaluate_move(robot, move, wrench, joints):
     nearby = _select(joints, move.epoch, tare_start - TARE_WINDOW, move.end + TARE_WINDOW,
                      include_end=True)
     if nearby.any():
-        rest = _select(wrench, move.epoch, tare_start, move.start, include_end=False)
+        rest = _select(wrench, move.epoch, tare_start, move.start, include_end=False) & (
+            wrench.stamp > move.rest_start)
         during = _select(wrench, move.epoch, move.start, move.end, include_end=True)
     else:
         rest = during = np.zeros(len(wrench.stamp), dtype=bool)

@@ -151,6 +151,7 @@ class ShakingStream:
         if tare is None:
             start = max(move.rest_start, move.start - self.tare_window)
             entry[1] = tare = self._tare(window[(window[:, 0] >= start)
+                                                & (window[:, 0] > move.rest_start)
                                                 & (window[:, 0] < move.start)])
         return tare
 
