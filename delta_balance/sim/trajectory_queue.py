@@ -3,13 +3,12 @@ The sim's trajectory queue, without ROS: which trajectory runs at each step, and
 
 As joint_trajectory_controller's rolling branch: a trajectory stamped zero or in the past
 starts at the next step, one stamped ahead at the step that holds its stamp (the last at or
-before it), so that it has ended by its stamped end, before what is scheduled then (the
-object's mass at a pick, sim_node's object schedule) comes at the first step at or after
-it.  One that
-comes while another runs is queued instead of replacing it, if it is stamped at or after the
-end of the last one accepted (the next of the same chain, which starts when that one ends even
-if it runs late); one that would cut into it is rejected, busy: nothing is blended.  sim_node
-drives it from its two threads.
+before it).  So it has ended by its stamped end, before what is scheduled then (the object's
+mass at a pick, sim_node's object schedule) comes at the first step at or after it.  One
+that comes while another runs is queued instead of replacing it, if it is stamped at or
+after the end of the last one accepted (the next of the same chain, which starts when that
+one ends even if it runs late); one that would cut into it is rejected, busy: nothing is
+blended.  sim_node drives it from its two threads.
 """
 
 from dataclasses import dataclass
