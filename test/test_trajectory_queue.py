@@ -70,9 +70,9 @@ def test_a_trajectory_stamped_between_steps_has_moved_its_last_before_its_stampe
     """
     What is scheduled at its stamped end (the object at a pick) comes after its last motion.
 
-    Stamped 0.7 ms before a step, it ran from that step, 0.3 ms late, and its motion over
-    its last 0.3 ms reached into the step at its stamped end: the object then rode on a
-    platform still braking.
+    Stamped 0.3 ms into a step, it ran from the next one, 0.7 ms late, and its last motion
+    step was the first at or after its stamped end, where the object came on: the object
+    then rode on a platform still braking.
     """
     stamp, duration = 10 * STEP_NS + 3 * STEP_NS // 10, 0.0053
     queue.accept(stamp, 0, 'here', 0.0, made.make(duration, 'there'))

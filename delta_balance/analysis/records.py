@@ -79,6 +79,11 @@ class ExecutedMove:
     predicted_peak_moment: float = math.nan
     interrupted: bool = False
 
+    def rest_before(self, stamps, window):
+        """Return which ``stamps`` (N,) are of the tare's rest: ``window`` s before the start."""
+        stamps = np.asarray(stamps)
+        return (stamps > self.rest_start) & (stamps >= self.start - window) & (stamps < self.start)
+
 
 def finite_or_none(value):
     """Return a float that is NaN or infinite as None (JSON and statuses have no NaN)."""

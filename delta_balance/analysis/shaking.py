@@ -150,12 +150,10 @@ def evaluate_move(robot, move, wrench, joints):
     or without joint states to model its static wrench, has empty arrays and NaN figures.
     """
     tare_start = max(move.rest_start, move.start - TARE_WINDOW)
-    nearby = _select(joints, move.epoch, tare_start - TARE_WINDOW, move.end + TARE_WINDOW,
-                     include_end=True)
+    nearby = _select(joints, move.epoch, tare_start - TARE_WINDOW, move.end + TARE_WINDOW)
     if nearby.any():
-        rest = _select(wrench, move.epoch, tare_start, move.start, include_end=False) & (
-            wrench.stamp > move.rest_start)
-        during = _select(wrench, move.epoch, move.start, move.end, include_end=True)
+        rest = (wrench.receive_time >= move.epoch) & move.rest_before(wrench.stamp, TARE_WINDOW)
+        during = _select(wrench, move.epoch, move.start, move.end)
     else:
         rest = during = np.zeros(len(wrench.stamp), dtype=bool)
     order = np.argsort(joints.stamp[nearby], kind='stable')
@@ -181,9 +179,8 @@ def measure_moves(robot, statuses, wrench, joints):
             for move in segment_moves(statuses, wrench)]
 
 
-def _select(series, epoch, start, end, include_end):
-    upper = series.stamp <= end if include_end else series.stamp < end
-    return (series.receive_time >= epoch) & (series.stamp >= start) & upper
+def _select(series, epoch, start, end):
+    return (series.receive_time >= epoch) & (series.stamp >= start) & (series.stamp <= end)
 
 
 def _peak(vectors):

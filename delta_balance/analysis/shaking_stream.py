@@ -149,10 +149,8 @@ class ShakingStream:
         """Return the move's tare, from the rest before it, as ``evaluate_move`` does."""
         move, tare = entry
         if tare is None:
-            start = max(move.rest_start, move.start - self.tare_window)
-            entry[1] = tare = self._tare(window[(window[:, 0] >= start)
-                                                & (window[:, 0] > move.rest_start)
-                                                & (window[:, 0] < move.start)])
+            entry[1] = tare = self._tare(window[move.rest_before(window[:, 0],
+                                                                 self.tare_window)])
         return tare
 
     def _rest_tare(self, window):
