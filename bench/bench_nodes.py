@@ -2,7 +2,7 @@
 Benchmark: the node suite over DDS as the demo runs it, against a bare rclpy relay.
 
 Starts planner_node, sim_node and monitor_node as processes (config/ parameter files, sim in
-real time), homes the robot, then plays GOALS moves of the paper's move out and back with
+real time), homes the robot, then plays ``--goals`` moves of the paper's move out and back with
 the balanced profile, then again with com_shaped, one at a time as the cell does.  Prints
 the latency from a goal's stamp to the DDS receive time of its trajectory here, and when
 the planner stamped its status, which it publishes after the trajectory.  The planner plans
@@ -45,7 +45,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-GOALS = 50
+GOALS = 200  # a p95 of 50 is its third-worst sample: two runs of one code gave 1.1 and 1.6
 NANOSECONDS = 1_000_000_000
 # The relay's topics, absolute: the client here runs in a context remapped to /delta.
 RELAY_GOAL = f'/relay/{protocol.GOAL}'
@@ -117,21 +117,21 @@ class RelayClient:
         while len(self.received) < len(self.sent):
             self.executor.spin_once(timeout_sec=1.0)
 
-    def latencies(self):
-        """Return goal stamp -> trajectory receive time of the last GOALS goals, ms."""
-        return (np.array(self.received[-GOALS:]) - np.array(self.sent[-GOALS:])) * 1e-6
+    def latencies(self, goals):
+        """Return goal stamp -> trajectory receive time of the last ``goals`` goals, ms."""
+        return (np.array(self.received[-goals:]) - np.array(self.sent[-goals:])) * 1e-6
 
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()
 
 
-def play(folder, profile):
+def play(folder, profile, count):
     """
     Run the moves of ``profile`` against the node processes, then goals to the relay.
 
     Returns the stamps of the goals and of the planner's statuses, the receive times of the
-    trajectories (ns, the last GOALS of each), the move results, the wall time and the
+    trajectories (ns, the last ``count`` of each), the move results, the wall time and the
     relay's latencies (ms).
     """
     goals, trajectories = [], []
@@ -155,7 +155,7 @@ def play(folder, profile):
             JointTrajectory, protocol.JOINT_TRAJECTORY,
             lambda _, info: trajectories.append(info['received_timestamp']), support.RELIABLE)
         moves = [CellMove(profile, 0.0, goal, PAPER_MOVE.duration, kind)
-                 for _ in range(GOALS // 2)
+                 for _ in range(count // 2)
                  for goal, kind in ((PAPER_MOVE.goal, 'out'), (PAPER_MOVE.start, 'back'))]
         try:
             started = time.monotonic()
@@ -163,7 +163,7 @@ def play(folder, profile):
             wall = time.monotonic() - started
             planned = [stamp_ns(array.header.stamp)
                        for array in controller.statuses[protocol.PLANNER_STATUS]]
-            relayed = relay_client.latencies()
+            relayed = relay_client.latencies(count)
         finally:
             relay_client.close()
             controller.destroy_node()
@@ -173,14 +173,16 @@ def play(folder, profile):
         relay_process.terminate()
         relay_process.wait()
         nodes.stop_all()
-    return (np.array(goals[-GOALS:]), np.array(planned[-GOALS:]),
-            np.array(trajectories[-GOALS:]), results, wall, relayed)
+    return (np.array(goals[-count:]), np.array(planned[-count:]),
+            np.array(trajectories[-count:]), results, wall, relayed)
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--relay', type=int, metavar='POINTS',
                         help='run as the bare relay, with trajectories of POINTS points')
+    parser.add_argument('--goals', type=int, default=GOALS,
+                        help=f'moves per profile, an even number (default {GOALS})')
     args = parser.parse_args()
     if args.relay is not None:
         relay(args.relay)
@@ -189,7 +191,8 @@ def main():
     for profile in (BALANCED, SHAPED):
         with tempfile.TemporaryDirectory(prefix='bench_nodes_') as folder:
             folder = Path(folder)
-            goals, planned, trajectories, results, wall, relayed = play(folder, profile)
+            goals, planned, trajectories, results, wall, relayed = play(folder, profile,
+                                                                        args.goals)
             contents = read_bag(folder / 'bag', load_robot().joint_names)
         report(profile, goals, planned, trajectories, results, wall, contents, relayed)
 
