@@ -117,9 +117,9 @@ class RelayClient:
         while len(self.received) < len(self.sent):
             self.executor.spin_once(timeout_sec=1.0)
 
-    def latencies(self, goals):
-        """Return goal stamp -> trajectory receive time of the last ``goals`` goals, ms."""
-        return (np.array(self.received[-goals:]) - np.array(self.sent[-goals:])) * 1e-6
+    def latencies(self, count):
+        """Return goal stamp -> trajectory receive time of the last ``count`` goals, ms."""
+        return (np.array(self.received[-count:]) - np.array(self.sent[-count:])) * 1e-6
 
     def close(self):
         self.executor.shutdown()
@@ -182,8 +182,10 @@ def main():
     parser.add_argument('--relay', type=int, metavar='POINTS',
                         help='run as the bare relay, with trajectories of POINTS points')
     parser.add_argument('--goals', type=int, default=GOALS,
-                        help=f'moves per profile, an even number (default {GOALS})')
+                        help=f'moves per profile, an even number, at least 4 (default {GOALS})')
     args = parser.parse_args()
+    if args.goals < 4 or args.goals % 2:  # out and back; the first two are planned, not cached
+        parser.error(f'--goals {args.goals}: an even number of at least 4 moves per profile')
     if args.relay is not None:
         relay(args.relay)
         return
