@@ -32,6 +32,7 @@ import pytest
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from sensor_msgs.msg import JointState, MultiDOFJointState
@@ -92,6 +93,7 @@ class Cell(Node):
         self.get_client = self.create_client(GetParameters, 'planner_node/get_parameters')
         self.spinner = SingleThreadedExecutor(context=context)
         self.spinner.add_node(self)
+        self.events_executor = None
 
     def joint_state_at(self, platform_position):
         """Return the joint state at a platform position, joints in reverse order."""
@@ -124,12 +126,26 @@ class Cell(Node):
         deadline = time.monotonic() + TIMEOUT
         while not condition():
             assert time.monotonic() < deadline, f'timed out waiting for {what}'
-            self.spinner.spin_once(timeout_sec=0.05)
+            if self.events_executor is None:
+                self.spinner.spin_once(timeout_sec=0.05)
+            else:
+                self.spinner.spin_once(timeout_sec=0.005)
+                self.events_executor.spin_once(timeout_sec=0.005)
 
-    def start_planner(self, **parameters):
+    def start_planner(self, events=False, **parameters):
+        """
+        Start a planner in this executor, or (``events``) in an EventsExecutor of its own.
+
+        The second is how planner_node runs (support.run_node); spin_until spins both, in
+        this thread: an EventsExecutor spinning in another thread can hang a publish here.
+        """
         planner = PlannerNode(context=self.context, parameter_overrides=[
             Parameter(name, value=value) for name, value in parameters.items()])
-        self.spinner.add_node(planner)
+        if events:
+            self.events_executor = EventsExecutor(context=self.context)
+            self.events_executor.add_node(planner)
+        else:
+            self.spinner.add_node(planner)
         self.spin_until(lambda: self.goals.get_subscription_count() > 0
                         and self.cycles.get_subscription_count() > 0
                         and self.count_publishers(self.resolve_topic_name(
@@ -208,6 +224,10 @@ class Cell(Node):
 def cell(rclpy_context, robot):
     node = Cell(rclpy_context, robot)
     yield node
+    if node.events_executor is not None:
+        for planner in node.events_executor.get_nodes():
+            planner.destroy_node()
+        node.events_executor.shutdown()
     for other in node.spinner.get_nodes():
         other.destroy_node()
     node.spinner.shutdown()
@@ -256,8 +276,35 @@ def test_a_goal_becomes_a_trajectory_as_joint_trajectory_controller_takes_it(cel
             [mode['residual_amplitude'] for mode in predicted['frame']], rel=1e-15)
 
 
-def test_the_move_starts_from_the_latest_joint_state(cell, robot):
-    cell.start_planner()
+def test_a_goal_run_before_the_payload_waiting_beside_it_is_planned_with_that_payload(cell):
+    """
+    An executor may run a goal's callback before that of the payload that came first.
+
+    The EventsExecutor runs what waits at its start in no fixed order (a restarted planner
+    with a latched payload and a goal waiting): the goal reads the payload waiting first.
+    """
+    planner = cell.start_planner()
+    cell.payload.publish(Float64(data=3.0))
+    assert cell.payload.wait_for_all_acked(Duration(seconds=TIMEOUT))  # in its reader, untaken
+    (on_goal,) = [subscription.callback for subscription in planner.subscriptions
+                  if subscription.topic_name == planner.resolve_topic_name(protocol.GOAL)]
+    goal = PointStamped()
+    goal.point.x, goal.point.y, goal.point.z = PAPER_MOVE.goal
+    seen = len(cell.statuses)
+    on_goal(goal)  # as an executor does, before it ran the payload's callback
+    cell.spin_until(lambda: len(cell.statuses) > seen, 'the status of the goal')
+    status = protocol.status_dict(cell.statuses[seen].status[0])
+    assert (status['message'], status['payload']) == ('planned', '3.0')
+
+
+@pytest.mark.parametrize('events', [False, True], ids=['wait_set_executor', 'events_executor'])
+def test_the_move_starts_from_the_latest_joint_state(cell, robot, events):
+    """
+    Under either executor: the events one runs every callback and has no guard conditions.
+
+    The state is read on demand, and the plan comes from the worker (not from the cache).
+    """
+    cell.start_planner(events=events)
     start = np.array([0.1, -0.05, -0.95])
     cell.state = cell.joint_state_at(start)
     for _ in range(20):  # a state sent before the goal may come after it: send again

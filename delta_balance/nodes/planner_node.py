@@ -77,6 +77,7 @@ class PlannerNode(Node):
     """Goals in, trajectories and one status per goal out; the planning is the library's."""
 
     EXECUTABLE = 'planner_node'
+    EVENTS_EXECUTOR = True  # a goal's answer is the suite's latency (bench/bench_nodes.py)
 
     def __init__(self, **node_options):
         super().__init__('planner_node', **node_options)
@@ -87,8 +88,8 @@ class PlannerNode(Node):
         self._goal_count = 0
         self._plans = RecentPlans(PLAN_CACHE)
         self._requests = RecentPlans(REQUEST_CACHE_SIZE)
-        planned = self.create_guard_condition(lambda: self._queue.planned())
-        self._queue = PlanningQueue(planned.trigger)
+        # The worker hands a plan to the executor as a task (create_task is thread-safe).
+        self._queue = PlanningQueue(lambda: self.executor.create_task(self._queue.planned))
         # By the sim's clock, which runs behind the wall clock on a loaded machine.
         self._chain = CycleChain(self.robot, self._sim_now_ns, time.monotonic)
         # A robot at rest comes back to the same joint positions: their platform position too.
@@ -99,9 +100,10 @@ class PlannerNode(Node):
                                                    support.HISTORY)
         self._status = self.create_publisher(DiagnosticArray, protocol.PLANNER_STATUS,
                                              support.HISTORY)
-        # The payload first: a payload and a goal ready at the same wake-up run in this order.
-        self.create_subscription(Float64, protocol.PAYLOAD_MASS, self._on_payload,
-                                 support.LATCHED)
+        # Followed as it comes, and read when a goal or a request comes too: one that waits
+        # beside the goal is taken first, whatever order the executor runs them in.
+        self._payloads = self.create_subscription(Float64, protocol.PAYLOAD_MASS,
+                                                  self._on_payload, support.LATCHED)
         self.create_subscription(PointStamped, protocol.GOAL,
                                  functools.partial(self._queue.in_turn, self._on_goal),
                                  support.RELIABLE)
@@ -111,9 +113,10 @@ class PlannerNode(Node):
         self._object_schedule = self.create_publisher(JointTrajectory, protocol.OBJECT_SCHEDULE,
                                                       support.HISTORY)
         self._cycle_count = 0
-        self._joint_states = self.create_subscription(
-            JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST,
-            callback_group=support.ReadOnDemand())  # the latest, read when a goal comes
+        # The latest, read when a goal comes: a 1 kHz stream that no executor wakes for.
+        self._state_reader = support.unspun_node(self, 'state_reader')
+        self._joint_states = self._state_reader.create_subscription(
+            JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST)
         # Followed as they come, so that a goal finds them read; and read when a goal or a
         # request comes too, since every answer of the sim received before it counts.
         self._sim_statuses = self.create_subscription(
@@ -133,6 +136,7 @@ class PlannerNode(Node):
         if planning is not None and self.context.ok():
             planning.refuse(NotReady('the planner stopped while it planned this'))
             self._status.wait_for_all_acked(Duration(seconds=STOP_ACK_TIMEOUT))
+        self._state_reader.destroy_node()
         super().destroy_node()
 
     def _on_payload(self, message):
@@ -154,7 +158,12 @@ class PlannerNode(Node):
             if aborted is not None:
                 self._abort_cycles(aborted)
 
+    def _read_payload(self):
+        for message, _ in support.take_all(self._payloads):
+            self._on_payload(message)
+
     def _on_goal(self, message):
+        self._read_payload()
         self._goal_count += 1
         profile, budget = self._parameter('profile'), self._parameter('max_shaking_force')
         duration = None if budget > 0.0 else self._parameter('move_duration')
@@ -204,6 +213,7 @@ class PlannerNode(Node):
 
     def _on_cycle(self, message):
         """Plan a pick and place from where the queued cycles end, and queue its moves."""
+        self._read_payload()
         self._cycle_count += 1
         profile, budget = self._parameter('profile'), self._parameter('max_shaking_force')
         values = {Key.CYCLE_ID: self._cycle_count, Key.PROFILE: profile,

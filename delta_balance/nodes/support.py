@@ -42,10 +42,11 @@ SHUTDOWN_POLL = 0.1  # s: the longest an executor waits before it looks for a sh
 
 class ReadOnDemand(CallbackGroup):
     """
-    Keep subscriptions out of every executor: :func:`take_all` reads them when needed.
+    Keep subscriptions out of a wait-set executor: :func:`take_all` reads them when needed.
 
-    A node that needs only the latest joint state, or that can take a 1 kHz stream in
-    batches, saves the executor's wake-up per message (see doc/interfaces.md, "The node suite").
+    A node that can take a 1 kHz stream in batches saves the executor's wake-up per message
+    (see doc/interfaces.md, "The node suite").  rclpy's EventsExecutor does not ask the
+    group: it runs every callback.  A node on it reads on demand from :func:`unspun_node`.
     """
 
     def can_execute(self, entity):
@@ -56,6 +57,19 @@ class ReadOnDemand(CallbackGroup):
 
     def ending_execution(self, entity):
         pass
+
+
+def unspun_node(node, suffix):
+    """
+    Return a node beside ``node`` (its context and namespace) that no executor spins.
+
+    Its subscriptions are read by :func:`take_all` only, under any executor.  It has no
+    parameter services; remaps given on the command line apply to it as to ``node``.
+    """
+    import rclpy
+
+    return rclpy.create_node(f'{node.get_name()}_{suffix}', namespace=node.get_namespace(),
+                             context=node.context, start_parameter_services=False)
 
 
 def take_all(subscription):
@@ -105,6 +119,10 @@ def run_node(node_class, description, argv=None):
     """
     Run a node as its ``main``: ``--help`` without DDS, then spin until SIGINT or SIGTERM.
 
+    A node class with ``EVENTS_EXECUTOR = True`` spins on rclpy's EventsExecutor, which
+    dispatches from C++ and answers a message sooner than the wait-set executor; it must
+    not use guard conditions nor ReadOnDemand.  The others spin on SingleThreadedExecutor.
+
     A start-up parameter that the node refuses ends it with a one-line error and status 2,
     as a wrong command-line argument does.
 
@@ -118,6 +136,7 @@ def run_node(node_class, description, argv=None):
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
@@ -137,7 +156,8 @@ def run_node(node_class, description, argv=None):
     node = None
     try:
         node = node_class()
-        executor = SingleThreadedExecutor()
+        executor = (EventsExecutor if getattr(node_class, 'EVENTS_EXECUTOR', False)
+                    else SingleThreadedExecutor)()
         executor.add_node(node)
         while executor.context.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=SHUTDOWN_POLL)
