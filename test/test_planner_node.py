@@ -164,11 +164,8 @@ class Cell(Node):
 
     def send_goal(self, point, frame_id=protocol.BASE_FRAME):
         """Publish a goal; return its status as a dict (with ``level`` and ``message``)."""
-        goal = PointStamped()
-        goal.header.frame_id = frame_id
-        goal.point.x, goal.point.y, goal.point.z = (float(value) for value in point)
         seen = len(self.statuses)
-        self.goals.publish(goal)
+        self.goals.publish(goal_message(point, frame_id))
         self.spin_until(lambda: len(self.statuses) > seen, f'the status of goal {point}')
         (status,) = self.statuses[seen].status
         if status.level == DiagnosticStatus.OK:  # its trajectory, answered unless told not to
@@ -233,6 +230,13 @@ def cell(rclpy_context, robot):
     node.spinner.shutdown()
 
 
+def goal_message(point, frame_id=protocol.BASE_FRAME):
+    goal = PointStamped()
+    goal.header.frame_id = frame_id
+    goal.point.x, goal.point.y, goal.point.z = (float(value) for value in point)
+    return goal
+
+
 def times_of(trajectory):
     return np.array([point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
                      for point in trajectory.points])
@@ -288,10 +292,8 @@ def test_a_goal_run_before_the_payload_waiting_beside_it_is_planned_with_that_pa
     assert cell.payload.wait_for_all_acked(Duration(seconds=TIMEOUT))  # in its reader, untaken
     (on_goal,) = [subscription.callback for subscription in planner.subscriptions
                   if subscription.topic_name == planner.resolve_topic_name(protocol.GOAL)]
-    goal = PointStamped()
-    goal.point.x, goal.point.y, goal.point.z = PAPER_MOVE.goal
     seen = len(cell.statuses)
-    on_goal(goal)  # as an executor does, before it ran the payload's callback
+    on_goal(goal_message(PAPER_MOVE.goal))  # as an executor does, before the payload's callback
     cell.spin_until(lambda: len(cell.statuses) > seen, 'the status of the goal')
     status = protocol.status_dict(cell.statuses[seen].status[0])
     assert (status['message'], status['payload']) == ('planned', '3.0')
