@@ -115,8 +115,11 @@ class Probe(Node):
 
     def finish(self, trajectory_count):
         """Wait for the sim's done of trajectory ``trajectory_count`` since this probe began."""
-        self.spin_until(lambda: sum(status['message'] == 'done' for status in self.sim)
-                        >= trajectory_count, f'the sim to finish move {trajectory_count}')
+        try:
+            self.spin_until(lambda: sum(status['message'] == 'done' for status in self.sim)
+                            >= trajectory_count, f'the sim to finish move {trajectory_count}')
+        except AssertionError as error:  # did the sim hear it, or reject it?
+            raise AssertionError(f'{error}; the sim said {self.sim}') from None
 
 
 @pytest.fixture

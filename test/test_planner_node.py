@@ -458,11 +458,16 @@ def test_one_move_at_a_time_the_next_goal_is_refused_busy_until_done(cell):
                for status in cell.statuses[1:-1])
 
 
-def test_a_goal_without_a_trajectory_subscriber_is_refused_not_lost(cell):
+def test_a_goal_without_the_robots_trajectory_subscriber_is_refused_not_lost(cell):
+    """The robot's reader, in the node of the joint states: a viewer's alone does not do."""
     cell.start_planner()
     cell.destroy_subscription(cell.trajectory_subscription)
+    viewer = Node('viewer', namespace='delta', context=cell.context)
+    viewer.create_subscription(JointTrajectory, protocol.JOINT_TRAJECTORY, lambda _: None,
+                               support.RELIABLE)
     topic = cell.resolve_topic_name(protocol.JOINT_TRAJECTORY)
-    cell.spin_until(lambda: cell.count_subscribers(topic) == 0, 'the subscriber to go')
+    cell.spin_until(lambda: [info.node_name for info in cell.get_subscriptions_info_by_topic(
+        topic)] == ['viewer'], "the robot's subscriber to go, the viewer's to come")
     refused = cell.send_goal(PAPER_MOVE.goal)
     assert refused['level'] == DiagnosticStatus.ERROR and refused['transient'] == 'true'
     assert 'no subscriber of /delta/joint_trajectory' in refused['message']
@@ -473,6 +478,7 @@ def test_a_goal_without_a_trajectory_subscriber_is_refused_not_lost(cell):
     assert all('no subscriber' in status.status[0].message for status in cell.statuses[:-1])
     cell.last_trajectory(1)
     assert len(cell.trajectories) == 1
+    viewer.destroy_node()
 
 
 def test_a_goal_with_a_cycle_only_profile_is_refused_and_the_next_one_planned(cell):

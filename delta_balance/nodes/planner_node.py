@@ -117,6 +117,7 @@ class PlannerNode(Node):
         self._state_reader = support.unspun_node(self, 'state_reader')
         self._joint_states = self._state_reader.create_subscription(
             JointState, protocol.JOINT_STATES, lambda _: None, support.LATEST)
+        self._matched_counts = None  # (trajectory readers, joint-state writers) found matched
         # Followed as they come, so that a goal finds them read; and read when a goal or a
         # request comes too, since every answer of the sim received before it counts.
         self._sim_statuses = self.create_subscription(
@@ -355,10 +356,32 @@ class PlannerNode(Node):
     def _check_ready(self):
         """Refuse a goal whose trajectory would be lost, or would meet a move in flight."""
         self._follow_cycles()
-        if self._trajectories.get_subscription_count() == 0:
-            raise NotReady(f'no subscriber of {self._trajectories.topic_name} (is the sim '
+        if not self._robot_matched():
+            raise NotReady(f'no subscriber of {self._trajectories.topic_name} matched in the '
+                           f'node that publishes {self._joint_states.topic_name} (is the sim '
                            f'running?): the trajectory would be lost')
         self._chain.check_idle()
+
+    def _robot_matched(self):
+        """
+        Whether the trajectory writer has matched the reader of the robot it plans from.
+
+        The robot is the node that publishes the joint states; any other reader (a recorder,
+        a viewer) matched does not say that the robot's is.  Its reader counts once the graph
+        lists it in that node and the writer has matched every reader the graph lists.  Asked
+        of the graph only when the matched counts change: those are cheap, the graph is not.
+        """
+        counts = (self._trajectories.get_subscription_count(),
+                  self._joint_states.get_publisher_count())
+        if counts == self._matched_counts:
+            return True
+        robots = {(info.node_namespace, info.node_name) for info in
+                  self.get_publishers_info_by_topic(self._joint_states.topic_name)}
+        readers = self.get_subscriptions_info_by_topic(self._trajectories.topic_name)
+        matched = counts[0] >= len(readers) and any(
+            (info.node_namespace, info.node_name) in robots for info in readers)
+        self._matched_counts = counts if matched else None
+        return matched
 
     def _plan(self, start, goal, duration, budget, payload, profile, baseline_profile, rate):
         """

@@ -183,6 +183,7 @@ class SimNode(Node):
                     start_tolerance=self.get_parameter('start_tolerance').value),
                 protocol.trajectory_digest(message))
         except TrajectoryRejected as error:
+            self.get_logger().warning(f'trajectory {error.trajectory_id} rejected: {error}')
             self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
                                  trajectory_id=error.trajectory_id, reason=str(error))
             return
