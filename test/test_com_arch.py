@@ -3,15 +3,16 @@
 from dataclasses import replace
 
 from delta_balance import PlanningError
+from delta_balance.model.frame_response import peak_frame_reaction
 from delta_balance.planning import shaped_arch as shaped_arch_module
 from delta_balance.planning.arch import Arch, CornerPath, make_arch
-from delta_balance.planning.com_arch import (arch_corridor, com_arch, Corridor,
+from delta_balance.planning.com_arch import (_ArchLP, arch_corridor, com_arch, Corridor,
                                              CORRIDOR_TOLERANCE, force_cut_points,
                                              FORCE_CUT_STRIDE, knot_integrals, KNOTS)
 from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, frame_force, FRAME_MARGIN,
                                                LIFT, OBJECT_MASS, standard_cycle)
-from delta_balance.planning.planner import check_limits
-from delta_balance.planning.shaped_arch import shaped_arch
+from delta_balance.planning.planner import check_limits, plan_platform_path
+from delta_balance.planning.shaped_arch import PEAK_SLACK, shaped_arch, shortest_durations
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
 import pytest
@@ -78,6 +79,35 @@ def test_a_round_cuts_every_broken_peak_and_thins_its_neighbours():
     assert set(cut) - {7, 27} == set(broken[broken % FORCE_CUT_STRIDE == 0])
     assert len(cut) < len(broken)
     assert force_cut_points(norms, 1.2).size == 0
+
+
+def test_a_duration_decided_early_is_decided_as_the_converged_lp_decides_it(robot):
+    """
+    Rounds stopped once a duration passes or fails agree with rounds run to the end.
+
+    On either side of the shortest duration: the LP's peak they report is at most the least
+    peak, and the plan of a passed one's motion keeps the force on the frame in the budget.
+    """
+    arch = make_arch(robot, *standard_cycle(robot), LIFT)
+    problem = _ArchLP(robot, arch_corridor(arch, CLEARANCE), OBJECT_MASS, BUDGET,
+                      robot.frame.residual_tolerance, 1000.0, None, 0.2)
+    shortest = shortest_durations(problem, 0.0).durations
+    verdicts = []
+    for factor in (0.98, 0.995, 1.005, 1.02):
+        decided = problem.solve(factor * shortest)
+        converged = problem.solve(factor * shortest, decide=False)
+        passed = converged.peaks[0] <= BUDGET * (1.0 + PEAK_SLACK)
+        assert (decided.peaks[0] <= BUDGET * (1.0 + PEAK_SLACK)) == passed, factor
+        assert decided.peaks[0] <= converged.peaks[0] * (1.0 + 1e-6)
+        if passed:  # the sampled plan of its motion, checked as com_arch checks it
+            motion = decided.motion
+            plan = plan_platform_path(robot, decided.t, motion.platform_positions,
+                                      motion.platform_velocities, motion.platform_accelerations,
+                                      OBJECT_MASS, 'com_arch', check=False)
+            assert peak_frame_reaction(robot.frame, plan.t, plan.shaking_force,
+                                       plan.moving_mass) <= BUDGET * (1.0 + FRAME_MARGIN)
+        verdicts.append(passed)
+    assert verdicts == [False, False, True, True]
 
 
 def test_a_straight_corridor_gives_the_straight_arch_law(robot, monkeypatch):

@@ -29,7 +29,7 @@ from delta_balance.planning.shaped import BAND_DENSITY, CHECK_SLACK, on_rest, PO
 from delta_balance.planning.shaped_arch import (band_cuts, BAND_MARGIN, band_rows, blas_pools,
                                                 complex_product, dense_rows, FORCE_CUT_TOLERANCE,
                                                 FRAME_MARGIN, limit_factor, load_lp,
-                                                MAX_ROUNDS, MAX_TIGHTENINGS, run_lp,
+                                                MAX_ROUNDS, MAX_TIGHTENINGS, PEAK_SLACK, run_lp,
                                                 shortest_durations, START_SCALE)
 import highspy
 import numpy as np
@@ -315,10 +315,13 @@ class _ArchLP:
         knots = np.linspace(0.0, 1.0, KNOTS + 1)
         tau = np.linspace(0.0, 1.0, KNOTS * INITIAL_ROW_STEP + 1)
         directions = np.vstack([np.eye(3), -np.eye(3)])
-        self.cuts = [cut for cut in self.cuts if cut[0] == 'band'] + [
-            ('force', np.repeat(knots, len(directions)), np.tile(directions, (len(knots), 1)),
-             None),
-            ('corridor', *self.corridor.walls(self.corridor.windows(tau, gate), tau))]
+        bands = [cut for cut in self.cuts if cut[0] == 'band']
+        box = ('force', np.repeat(knots, len(directions)), np.tile(directions, (len(knots), 1)),
+               None)
+        first = sum(_row_counts(bands))
+        self.box_rows = np.arange(first, first + len(box[1]))
+        self.cuts = bands + [box, ('corridor', *self.corridor.walls(
+            self.corridor.windows(tau, gate), tau))]
         self.active = None
         if carried:
             self.carry(carried)
@@ -362,18 +365,26 @@ class _ArchLP:
         return _Model(t, tau, points / duration, self.corridor.windows(tau, self.gate),
                       kinematics, rest, reaction, free, tool, offset, bands, residuals, checked)
 
-    def solve(self, durations):
+    def solve(self, durations, decide=True):
         """
         Return the least peak of the force on the frame in ``durations`` (1,) s, or None.
 
         The LP holds a working set of the cuts' rows: every row at the first solve, then
-        the rows binding at the last solution (a vertex binds about one row a knot value).
-        Each round adds the rows of the new cuts and the held-back rows that the solution
-        breaks, until the exact figures need no new cut.
+        the rows binding at the last solution (a vertex binds about one row a knot value)
+        and the knots' box, which keeps the first LP's force from escaping where no row
+        binds it.  Each round adds the rows of the new cuts and the held-back rows that the
+        solution breaks, until the exact figures need no new cut.
+
+        With ``decide``, the rounds stop once they decide the duration against the budget:
+        the LP's peak over it fails it (a lower bound of the least: rounds only add rows);
+        a solution inside the corridor and the band whose exact peak is within it passes it.
+        Either reports the LP's peak, the least's estimate for the duration search's step
+        (a failed one without its motion).
         """
         model = self.model(float(durations[0]))
         pool, upper = self._pool(model, self.cuts)
-        working = np.arange(len(pool)) if self.active is None else self.active
+        working = np.arange(len(pool)) if self.active is None else np.union1d(
+            self.active, self.box_rows)
         self._load(model, pool[working], upper[working])
         for _ in range(MAX_ROUNDS):
             values, peak = self._run(model.rest)
@@ -388,13 +399,23 @@ class _ArchLP:
             if len(broken):
                 self.cuts.append(('force', model.points[broken],
                                   force[broken] / norms[broken, None], None))
-            self.cuts += band_cuts(model, values, self.tolerance)
+            bands = band_cuts(model, values, self.tolerance)
+            self.cuts += bands
             corridor = self.corridor.cuts(tool, model.windows, model.tau)
             if len(corridor[0]):
                 self.cuts.append(('corridor', *corridor))
-            if len(self.cuts) == known:
+            failed = decide and peak > 1.0 + PEAK_SLACK
+            passed = decide and not bands and not len(corridor[0]) and \
+                norms.max() <= 1.0 + PEAK_SLACK
+            if len(self.cuts) == known or failed or passed:
                 self.active = working[self._binding(len(model.rest))]
-                return self._solution(model, durations, values, norms, tool)
+                if failed:
+                    return _Solution(np.asarray(durations, dtype=float),
+                                     np.array([peak * self.budget]), model.t, None)
+                solution = self._solution(model, durations, values, norms, tool)
+                return solution if len(self.cuts) == known else _Solution(
+                    solution.durations, np.array([peak * self.budget]), solution.t,
+                    solution.motion)
             held = pool @ np.r_[values, peak] > upper + ROW_TOLERANCE
             held[working] = False
             new, new_upper = self._pool(model, self.cuts[known:])
@@ -508,7 +529,7 @@ def _gate(problem):
 
     def peak(gate):
         problem.use_gate(gate)
-        solution = problem.solve(duration)
+        solution = problem.solve(duration, decide=False)
         return math.inf if solution is None else float(solution.peaks[0])
 
     low, high = GATE_RANGE
@@ -567,7 +588,7 @@ def _com_arch(robot, corridor, payload, max_frame_force, rate, ringing, gate):
             outside = corridor.outside(solution.motion.platform_positions, windows)[0].max()
             if outside <= CORRIDOR_TOLERANCE:
                 break
-            solution = problem.solve(solution.durations)
+            solution = problem.solve(solution.durations, decide=False)
             if solution is None:
                 raise PlanningError(f'the com_arch LP failed at the duration it had found, '
                                     f'the tool {outside:.3g} m outside the corridor')
