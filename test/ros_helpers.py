@@ -269,4 +269,12 @@ def bad_cycle_requests(robot):
         ('another frame', cycle_message(pick, place, LIFT, OBJECT_MASS, frame_id='world'),
          'frame'),
         ('a turned tool', turned, 'cannot turn'),
+        ('a vertical belt velocity', cycle_message(pick, place, LIFT, OBJECT_MASS,
+                                                   belt_velocity=(0.3, 0.0, 0.01)),
+         'not horizontal'),
+        ('a belt velocity not finite', cycle_message(pick, place, LIFT, OBJECT_MASS,
+                                                     belt_velocity=(math.nan, 0.0, 0.0)),
+         'not finite'),
+        ('a belt velocity', cycle_message(pick, place, LIFT, OBJECT_MASS,
+                                          belt_velocity=(0.0, 0.3, 0.0)), 'not planned yet'),
     ]

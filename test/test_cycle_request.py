@@ -35,6 +35,8 @@ def test_a_request_reads_back_as_it_was_built(robot):
     empty = cycle_message(pick, place, LIFT)
     empty.wrench, empty.header.frame_id = [], ''
     assert read_cycle_message(empty, 'delta_base')[3] == 0.0  # no wrench, no object
+    still = cycle_message(pick, place, LIFT, OBJECT_MASS, belt_velocity=(0.0, 0.0, 0.0))
+    assert read_cycle_message(still, 'delta_base')[:3] == got[:3]  # a zero twist: at rest
 
 
 def test_a_request_from_the_place_is_the_library_cycle(robot):

@@ -3,9 +3,10 @@ The cycle request of the ``cycle`` topic: build one, and read one back (or say w
 
 A sensor_msgs/MultiDOFJointState in the base frame, whose ``joint_names`` are
 :data:`protocol.CYCLE_ENTRIES`: the pick and the place (tool positions, m), the lift above
-them (translation (0, 0, lift)), every rotation the identity, and the object's weight as the
-pick's wrench (force.z = -object_mass g; an empty ``wrench`` means no object).  The contract
-is in doc/cycles.md, "Cycles over the topics".
+them (translation (0, 0, lift)), every rotation the identity, the object's weight as the
+pick's wrench (force.z = -object_mass g; an empty ``wrench`` means no object), and the
+pick's belt velocity as its twist (linear, horizontal; an empty ``twist`` or a zero one means
+a pick at rest).  The contract is in doc/cycles.md, "Cycles over the topics".
 """
 
 import math
@@ -13,15 +14,20 @@ import math
 from delta_balance import protocol
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import GRAVITY
-from geometry_msgs.msg import Transform, Wrench
+from geometry_msgs.msg import Transform, Twist, Wrench
 from sensor_msgs.msg import MultiDOFJointState
 
 STANDARD_GRAVITY = -float(GRAVITY[2])  # m/s^2: the object's weight over its mass
 ROTATION_TOLERANCE = 1e-6  # of a unit quaternion's components from the identity's
 
 
-def cycle_message(pick, place, lift, object_mass=0.0, frame_id=protocol.BASE_FRAME):
-    """Build the request for one pick of ``object_mass`` kg at ``pick`` set down at ``place``."""
+def cycle_message(pick, place, lift, object_mass=0.0, frame_id=protocol.BASE_FRAME,
+                  belt_velocity=None):
+    """
+    Build the request for one pick of ``object_mass`` kg at ``pick`` set down at ``place``.
+
+    ``belt_velocity`` (m/s, 3 values) is the pick's twist; None leaves the twist empty.
+    """
     message = MultiDOFJointState(joint_names=list(protocol.CYCLE_ENTRIES))
     message.header.frame_id = frame_id
     for point in (pick, place, (0.0, 0.0, lift)):
@@ -31,6 +37,10 @@ def cycle_message(pick, place, lift, object_mass=0.0, frame_id=protocol.BASE_FRA
         message.transforms.append(transform)
     message.wrench = [Wrench() for _ in protocol.CYCLE_ENTRIES]
     message.wrench[0].force.z = -float(object_mass) * STANDARD_GRAVITY
+    if belt_velocity is not None:
+        message.twist = [Twist() for _ in protocol.CYCLE_ENTRIES]
+        linear = message.twist[0].linear
+        linear.x, linear.y, linear.z = (float(value) for value in belt_velocity)
     return message
 
 
@@ -39,8 +49,10 @@ def read_cycle_message(message, frame_id):
     Return (pick, place, lift, object_mass) of a request in ``frame_id`` (m, m, m, kg).
 
     Refuses (DeltaBalanceError) another frame, other entries, a value that is not finite, a
-    rotation or a wrench the contract has no use for, and a lift that is not vertical; the
-    planner refuses what is out of reach and masses out of range.
+    rotation, a wrench or a twist the contract has no use for, a lift that is not vertical,
+    and a belt velocity: a pick on a moving belt is not planned yet (issue 21), and planned
+    at rest it would go to where the object was at the stamp.  The planner refuses what is
+    out of reach and masses out of range.
     """
     if message.header.frame_id not in ('', frame_id):
         raise DeltaBalanceError(f'cycle frame {message.header.frame_id!r} is not {frame_id!r}')
@@ -83,4 +95,29 @@ def read_cycle_message(message, frame_id):
                 "only the pick's wrench force.z (= -object_mass g, N) is read; the other "
                 f'components must be 0: {components}')
         object_mass = -components[0][2] / STANDARD_GRAVITY
+    _check_twist(message.twist, len(names))
     return points['pick'], points['place'], points['lift'][2], object_mass
+
+
+def _check_twist(twists, entries):
+    """Refuse a twist but an empty one or a zero one: belt velocities are not planned yet."""
+    if len(twists) not in (0, entries):
+        raise DeltaBalanceError(f'a cycle request has no twist or one per joint name; got '
+                                f'{len(twists)}')
+    components = [(twist.linear.x, twist.linear.y, twist.linear.z, twist.angular.x,
+                   twist.angular.y, twist.angular.z) for twist in twists]
+    if not all(math.isfinite(value) for row in components for value in row):
+        raise DeltaBalanceError(f'a twist has a value that is not finite: {components}')
+    others = [value for row in components for value in row]
+    if others and others[2]:
+        raise DeltaBalanceError(f"the pick's belt velocity {list(components[0][:3])} m/s is not "
+                                'horizontal: a belt moves in the base plane')
+    del others[:2]  # the pick's linear x and y: the belt velocity
+    if any(others):
+        raise DeltaBalanceError("only the pick's twist linear x and y (the belt velocity, m/s) "
+                                f'are read; the other components must be 0: {components}')
+    if components and any(components[0][:2]):
+        raise DeltaBalanceError(
+            f"the pick's belt velocity {list(components[0][:2])} m/s: picks from a moving "
+            'conveyor are not planned yet (issue 21); planned at rest, the tool would go to '
+            'where the object was at the stamp.  Send a zero or empty twist for a pick at rest')
