@@ -110,6 +110,29 @@ def test_a_duration_decided_early_is_decided_as_the_converged_lp_decides_it(robo
     assert verdicts == [False, False, True, True]
 
 
+@pytest.mark.parametrize('ends, symmetric', [
+    (((-0.1525, 0.0, -1.0), (0.1525, 0.0, -1.0)), True),  # the standard cycle's carry
+    (((-0.15, -0.05, -1.0), (0.14, 0.04, -0.99)), False)])
+def test_the_gate_searchs_plane_loses_nothing_where_it_is_one_of_symmetry(robot, ends, symmetric):
+    """
+    Reduction: the CoM kept in the vertical plane of its ends, as the gate search keeps it.
+
+    The least peak at a duration is the 3-D LP's where that plane is a plane of symmetry
+    (the frame's modes along x, y and z, the arch along x), and no less where it is not.
+    """
+    arch = Arch(np.array(ends[0]), np.array(ends[1]), LIFT)
+    peaks = []
+    for planar in (True, False):
+        problem = _ArchLP(robot, arch_corridor(arch, CLEARANCE), OBJECT_MASS, BUDGET,
+                          robot.frame.residual_tolerance, 1000.0, None, 0.2)
+        problem.use_plane(planar)
+        peaks.append(problem.solve(1.05 * problem.rigid_durations, decide=False).peaks[0])
+    if symmetric:
+        assert peaks[0] == pytest.approx(peaks[1], rel=2e-3)
+    else:
+        assert peaks[0] > peaks[1] * (1.0 + 2e-3)
+
+
 def test_a_straight_corridor_gives_the_straight_arch_law(robot, monkeypatch):
     """
     Reduction: no lift and columns 0.2 mm wide leave the line pick -> place as the lowest path.

@@ -2,7 +2,8 @@
 The arch as one LP in 3-D: the CoM free inside a corridor, the frame still (issue 20).
 
 The unknown is the CoM trajectory S(t) of the whole arch, its S'' piecewise linear on KNOTS
-intervals in each of x, y, z.  The shaking force -M S'' is linear in the knots' values, so
+intervals in each of x, y, z (in the gate search, in the vertical plane through its ends:
+PLANE_SPAN).  The shaking force -M S'' is linear in the knots' values, so
 is the force on the compliant frame F - M a (frame_response.frame_reaction_basis, at the
 samples and halfway between them), every mode's residual at the arch's end and S(t) itself.
 The tool P is a smooth function of S (the inverse of model/mass_model), linearised around
@@ -65,6 +66,13 @@ FORCE_CUT_STRIDE = 4
 Of the points whose force breaks the LP's peak, the local maxima of its norm and every this
 many points are cut: broken neighbours would add nearly the same rows, each costing the dual
 simplex on every later iteration.
+"""
+PLANE_SPAN = 1e-3
+"""
+m: the gate search keeps S in the vertical plane through CoM ends this far apart or more.
+Its 50 unknowns, not 75, solve about 3 times as fast, and the gate it finds serves the arches
+in 3-D as well.  The arches themselves stay in 3-D: out of the plane the LP shapes the x and
+y modes apart (0.4 % shorter over the bench's random picks, 2 % on a diagonal one).
 """
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 _E_Z = np.array([0.0, 0.0, 1.0])
@@ -284,8 +292,11 @@ class _ArchLP:
         mass = self.masses.total
         length = np.linalg.norm(self.ends[1] - self.ends[0]) + 2.0 * corridor.lift
         self.rigid_durations = np.array([2.0 * math.sqrt(mass * length / budget)])
-        self.count = 3 * (KNOTS + 1)
         displacement = self.ends[1] - self.ends[0]
+        across = np.hypot(*displacement[:2])
+        self.plane = None if across < PLANE_SPAN else np.kron(np.eye(KNOTS + 1), np.column_stack(
+            [np.r_[displacement[:2] / across, 0.0], _E_Z]))  # knot values per unknown
+        self.use_plane(False)
         self.rest_values = np.r_[np.zeros(3), displacement]
         if self.frame is not None:
             uncertainty, duration = self.frame.frequency_uncertainty, self.rigid_durations[0]
@@ -300,6 +311,11 @@ class _ArchLP:
         self.highs.setOptionValue('threads', 1)
         # Devex pricing: on these dense rows steepest edge's weights cost more than they save.
         self.highs.setOptionValue('simplex_dual_edge_weight_strategy', 1)
+
+    def use_plane(self, planar):
+        """Keep S in the vertical plane through its ends (if they are apart), or free it."""
+        self.columns = self.plane if planar else None
+        self.count = 3 * (KNOTS + 1) if self.columns is None else self.columns.shape[1]
 
     def use_gate(self, gate):
         """
@@ -422,8 +438,9 @@ class _ArchLP:
             added = np.r_[np.flatnonzero(held), len(pool) + np.arange(len(new))]
             pool, upper = np.vstack([pool, new]), np.r_[upper, new_upper]
             working = np.r_[working, added]
+            rows = self._on_unknowns(pool[added])
             self.highs.addRows(len(added), np.full(len(added), -highspy.kHighsInf),
-                               upper[added], pool[added].size, *dense_rows(pool[added]))
+                               upper[added], rows.size, *dense_rows(rows))
         self.active = None
         return None
 
@@ -496,15 +513,22 @@ class _ArchLP:
     def _load(self, model, rows, upper):
         """Pass HiGHS the LP of the rest equalities and ``rows`` (<= ``upper``), cold."""
         rest = np.hstack([model.rest, np.zeros((len(model.rest), 1))])
-        load_lp(self.highs, np.vstack([rest, rows]), np.r_[np.zeros(self.count), 1.0], 1,
-                self.rest_values, upper, None)
+        load_lp(self.highs, self._on_unknowns(np.vstack([rest, rows])),
+                np.r_[np.zeros(self.count), 1.0], 1, self.rest_values, upper, None)
+
+    def _on_unknowns(self, rows):
+        """Return rows on the knot values and the peak as rows on the LP's unknowns."""
+        if self.columns is None:
+            return rows
+        return np.hstack([rows[:, :-1] @ self.columns, rows[:, -1:]])
 
     def _run(self, rest):
         """Solve the LP as it stands: the knot values exactly at rest, and the peak."""
         x, _ = run_lp(self.highs)
         if x is None:
             return None, None
-        return on_rest(x[:self.count], rest, self.rest_values), x[self.count]
+        values = x[:self.count] if self.columns is None else self.columns @ x[:self.count]
+        return on_rest(values, rest, self.rest_values), x[self.count]
 
 
 _LAST_GATES = {}
@@ -523,9 +547,10 @@ def _gate(problem):
     """
     Set the gate t1 / T (t2 / T = 1 - t1 / T) whose LP has the least peak, at T's first guess.
 
-    A golden-section search over GATE_RANGE.
+    A golden-section search over GATE_RANGE, the CoM in the plane of its ends (PLANE_SPAN).
     """
     duration = START_SCALE * problem.rigid_durations
+    problem.use_plane(True)
 
     def peak(gate):
         problem.use_gate(gate)
@@ -544,6 +569,7 @@ def _gate(problem):
             low, first, first_peak = first, second, second_peak
             second = low + _GOLDEN * (high - low)
             second_peak = peak(second)
+    problem.use_plane(False)
     problem.use_gate(first if first_peak <= second_peak else second)
 
 
