@@ -383,7 +383,7 @@ class _ArchLP:
 
     def solve(self, durations, decide=True):
         """
-        Return the least peak of the force on the frame in ``durations`` (1,) s, or None.
+        Return the LP's solution in ``durations`` (1,) s, or None: the least peak of the force.
 
         The LP holds a working set of the cuts' rows: every row at the first solve, then
         the rows binding at the last solution (a vertex binds about one row a knot value)
