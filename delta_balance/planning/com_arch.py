@@ -420,18 +420,17 @@ class _ArchLP:
             corridor = self.corridor.cuts(tool, model.windows, model.tau)
             if len(corridor[0]):
                 self.cuts.append(('corridor', *corridor))
+            converged = len(self.cuts) == known
             failed = decide and peak > 1.0 + PEAK_SLACK
             passed = decide and not bands and not len(corridor[0]) and \
                 norms.max() <= 1.0 + PEAK_SLACK
-            if len(self.cuts) == known or failed or passed:
+            if converged or failed or passed:
                 self.active = working[self._binding(len(model.rest))]
+                reported = norms.max() if converged else peak
                 if failed:
                     return _Solution(np.asarray(durations, dtype=float),
-                                     np.array([peak * self.budget]), model.t, None)
-                solution = self._solution(model, durations, values, norms, tool)
-                return solution if len(self.cuts) == known else _Solution(
-                    solution.durations, np.array([peak * self.budget]), solution.t,
-                    solution.motion)
+                                     np.array([reported * self.budget]), model.t, None)
+                return self._solution(model, durations, values, reported, tool)
             held = pool @ np.r_[values, peak] > upper + ROW_TOLERANCE
             held[working] = False
             new, new_upper = self._pool(model, self.cuts[known:])
@@ -482,14 +481,14 @@ class _ArchLP:
         status = np.array([int(row) for row in self.highs.getBasis().row_status[equalities:]])
         return status != int(highspy.HighsBasisStatus.kBasic)
 
-    def _solution(self, model, durations, values, norms, tool):
+    def _solution(self, model, durations, values, peak, tool):
         """Follow the LP's CoM with the platform, and keep it as the next linearisation's."""
         accelerations, rates, positions = (_per_axis(matrix) @ values
                                            for matrix in model.kinematics)
         motion, _ = follow_com(self.robot, self.masses, tool, self.ends[0] + positions, rates,
                                accelerations)
         self.reference = (model.tau, motion.platform_positions)
-        return _Solution(np.asarray(durations, dtype=float), np.array([norms.max() * self.budget]),
+        return _Solution(np.asarray(durations, dtype=float), np.array([peak * self.budget]),
                          model.t, motion)
 
     def _rows(self, model, cut):
