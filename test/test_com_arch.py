@@ -6,7 +6,8 @@ from delta_balance import PlanningError
 from delta_balance.model.frame_response import peak_frame_reaction
 from delta_balance.planning import shaped_arch as shaped_arch_module
 from delta_balance.planning.arch import Arch, CornerPath, make_arch
-from delta_balance.planning.com_arch import (_ArchLP, arch_corridor, com_arch, Corridor,
+from delta_balance.planning.com_arch import (_ArchLP, _per_axis, arch_corridor,
+                                             ARCH_FORCE_TOLERANCE, com_arch, Corridor,
                                              CORRIDOR_TOLERANCE, force_cut_points,
                                              FORCE_CUT_STRIDE, knot_integrals, KNOTS)
 from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, frame_force, FRAME_MARGIN,
@@ -39,7 +40,7 @@ def test_the_corridor_says_how_far_the_tool_is_outside():
     corridor = Corridor(np.array([0.0, 0.0, -1.0]), np.array([0.3, 0.0, -0.99]), 0.025, 0.005)
     tau = np.linspace(0.0, 1.0, 11)
     windows = corridor.windows(tau, 0.2)
-    assert windows.sum(axis=1).tolist() == [3, 7, 3]  # the gates' samples in two windows
+    assert windows.sum(axis=1).tolist() == [3, 7, 3]  # the gates' instants in two windows
     points = np.tile([0.15, 0.0, -0.97], (11, 1))  # on the floor: -1 + 0.025 + 0.01 / 2
     points[0] = [0.008, 0.0, -1.0]  # 3 mm beyond the pick column's wall
     points[1] = [0.0, 0.0, -1.002]  # 2 mm below the pick
@@ -59,14 +60,17 @@ def test_the_windows_mirror_and_leave_the_ends_in_their_columns():
     The windows mirror in time, the end in the place column's only, as the start in the pick's.
 
     On a grid coarser than the gate the end is the first sample after t2; it is below the
-    floor by the lift, so in the floor's window it made every LP infeasible.
+    floor by the lift, so in the floor's window it made every LP infeasible.  The windows
+    end at the gates' instants, not at a sample near them: only a point at a gate is in two.
     """
     corridor = Corridor(np.array([0.0, 0.0, -1.0]), np.array([0.3, 0.0, -1.0]), 0.025, 0.005)
     windows = corridor.windows(np.linspace(0.0, 1.0, 97), 0.01)
     assert windows[:, 0].tolist() == [True, False, False]
     assert windows[:, -1].tolist() == [False, False, True]
     assert (windows[::-1, ::-1] == windows).all()
-    assert windows.sum(axis=1).tolist() == [2, 95, 2]  # the gates' samples in two windows
+    assert windows.sum(axis=1).tolist() == [1, 95, 1]
+    gates = corridor.windows(np.array([0.01, 1.0 - 0.01]), 0.01)
+    assert gates.T.tolist() == [[True, True, False], [False, True, True]]
 
 
 def test_a_round_cuts_every_broken_peak_and_thins_its_neighbours():
@@ -108,6 +112,49 @@ def test_a_duration_decided_early_is_decided_as_the_converged_lp_decides_it(robo
                                        plan.moving_mass) <= BUDGET * (1.0 + FRAME_MARGIN)
         verdicts.append(passed)
     assert verdicts == [False, False, True, True]
+
+
+def _carry_problem(robot):
+    """Return the LP of the standard cycle's carry at the gate 0.2, from rest."""
+    arch = make_arch(robot, *standard_cycle(robot), LIFT)
+    return _ArchLP(robot, arch_corridor(arch, CLEARANCE), OBJECT_MASS, BUDGET,
+                   robot.frame.residual_tolerance, 1000.0, None, 0.2)
+
+
+def test_the_plans_samples_carry_the_knots_law_between_them(robot):
+    """
+    The LP's force on the frame at the samples is its S'' law's, sampled 20 times finer.
+
+    The samples take the knots in, so the force is linear between them, as the frame's
+    response takes it.  On a 1 kHz grid off the knots the law peaked 2-5 % above its samples.
+    """
+    problem = _carry_problem(robot)
+    mass = problem.masses.total
+    for factor in (1.25, 1.28):
+        solution = problem.solve(factor * problem.rigid_durations, decide=False)
+        duration = solution.durations[0]
+        peaks = []
+        for t in (solution.t, np.linspace(0.0, duration, 20 * len(solution.t))):
+            acceleration = _per_axis(knot_integrals(t, duration, KNOTS)[0]) @ solution.values
+            peaks.append(peak_frame_reaction(robot.frame, t, -mass * acceleration, mass))
+        assert peaks[1] == pytest.approx(peaks[0], rel=1e-3)
+        assert peaks[0] == pytest.approx(solution.peaks[0], rel=ARCH_FORCE_TOLERANCE)
+
+
+def test_the_least_peak_falls_smoothly_with_the_duration(robot):
+    """
+    0.2 % longer, the least peak falls by 0.2-0.8 %, where the sample count steps too.
+
+    Windows that ended at a sample near the gate, on samples off the knots, stepped it by
+    1-5 % at some of the 1 kHz grid's steps: the duration search read a jump up as a fail.
+    """
+    problem = _carry_problem(robot)
+    base = problem.rigid_durations
+    for factors in (np.arange(1.276, 1.2861, 0.002), np.arange(1.296, 1.3041, 0.002)):
+        peaks = np.array([problem.solve(factor * base, decide=False).peaks[0]
+                          for factor in factors])
+        slopes = np.diff(np.log(peaks)) / np.diff(np.log(factors))
+        assert ((slopes > -4.0) & (slopes < -1.0)).all(), slopes
 
 
 @pytest.mark.parametrize('ends, symmetric', [

@@ -115,16 +115,13 @@ class Corridor:
 
     def windows(self, tau, gate):
         """
-        Return which window each sample at ``tau`` (N,) is in, (3, N): pick, floor, place.
+        Return which window each point at ``tau`` (N,) is in, (3, N): pick, floor, place.
 
-        The samples nearest each gate in its column's window are in both windows it
-        separates: the first at or after t1 and, mirrored, the last at or before t2 (never
-        the end, which is below the floor by the lift).
+        Over [0, t1] the pick column's, over [t1, t2] the floor's, over [t2, T] the place
+        column's: a point at a gate, t1 / T = ``gate`` or t2 / T = 1 - ``gate``, is in both
+        windows it separates.
         """
-        index = np.arange(len(tau))
-        first = np.searchsorted(tau, gate)
-        last = np.searchsorted(tau, 1.0 - gate, side='right') - 1
-        return np.array([index <= first, (index >= first) & (index <= last), index >= last])
+        return np.array([tau <= gate, (tau >= gate) & (tau <= 1.0 - gate), tau >= 1.0 - gate])
 
     def outside(self, points, windows, wall_margin=0.0):
         """
@@ -229,11 +226,16 @@ def _per_axis(matrix):
 
 @dataclass(frozen=True)
 class _Solution:
-    """One LP's answer: the duration (1,) s, the peak force on the frame (1,) N, the motion."""
+    """
+    One LP's answer: its duration (1,) s and peak force on the frame (1,) N.
+
+    Unless the duration failed, also the knot values (V,) of S'' and the motion.
+    """
 
     durations: np.ndarray
     peaks: np.ndarray
     t: np.ndarray
+    values: object
     motion: object
 
 
@@ -244,15 +246,18 @@ class _Model:
 
     ``reaction`` (2N - 1, 3, V) and ``free`` (2N - 1, 3): the force on the frame over the
     budget, and the ringing's part, at the N samples and the midpoints between them, whose
-    fractions of the duration are ``points``; ``tool`` (N, 3, V) and ``tool_offset`` (N, 3):
-    the linearised tool at the samples;
+    fractions of the duration are ``points``; ``tool`` (M, 3, V) and ``tool_offset`` (M, 3):
+    the linearised tool at the samples and at the gates' instants, whose fractions are
+    ``tool_tau`` (M,), the samples' among them at ``samples`` (N,), in the corridor's
+    ``windows`` (3, M);
     ``rest`` (6, V): S'(T) and S(T) - S(0); ``bands``, ``residuals`` and ``checked`` as in
     shaped_arch.
     """
 
     t: np.ndarray
-    tau: np.ndarray
     points: np.ndarray
+    tool_tau: np.ndarray
+    samples: np.ndarray
     windows: np.ndarray
     kinematics: tuple
     rest: np.ndarray
@@ -271,6 +276,12 @@ def force_cut_points(norms, bound):
     peaks = (norms >= padded[:-2]) & (norms >= padded[2:])
     peaks[::FORCE_CUT_STRIDE] = True
     return np.flatnonzero(peaks & (norms > bound))
+
+
+def _nearest(grid, values):
+    """Return the index of the nearest point of the sorted ``grid`` to each of ``values``."""
+    right = np.clip(np.searchsorted(grid, values), 1, len(grid) - 1)
+    return right - (values - grid[right - 1] < grid[right] - values)
 
 
 def _row_counts(cuts):
@@ -329,7 +340,7 @@ class _ArchLP:
         self.gate = gate
         self.reference = (np.array([0.0, gate, 1.0 - gate, 1.0]), self.corridor.corners)
         knots = np.linspace(0.0, 1.0, KNOTS + 1)
-        tau = np.linspace(0.0, 1.0, KNOTS * INITIAL_ROW_STEP + 1)
+        tau = np.union1d(np.linspace(0.0, 1.0, KNOTS * INITIAL_ROW_STEP + 1), (gate, 1.0 - gate))
         directions = np.vstack([np.eye(3), -np.eye(3)])
         bands = [cut for cut in self.cuts if cut[0] == 'band']
         box = ('force', np.repeat(knots, len(directions)), np.tile(directions, (len(knots), 1)),
@@ -345,7 +356,7 @@ class _ArchLP:
     def model(self, duration):
         """Return the arch's linear maps at ``duration`` s."""
         robot, frame, mass = self.robot, self.frame, self.masses.total
-        t = sample_times(duration, self.rate)
+        t = sample_times(duration, self.rate, KNOTS)  # the knots on samples: S'' is exact
         tau = t / duration
         kinematics = knot_integrals(t, duration, KNOTS)
         accelerations, _, positions = kinematics
@@ -356,12 +367,16 @@ class _ArchLP:
             reaction = frame_reaction_basis(frame, t, forces, mass, midpoints=True)
             if self.ringing is not None:
                 free = frame_reaction(frame, points, free, mass, self.ringing) / self.budget
+        tool_tau = np.union1d(tau, (self.gate, 1.0 - self.gate))
         known_tau, known_points = self.reference
-        platform = np.column_stack([np.interp(tau, known_tau, axis) for axis in known_points.T])
+        platform = np.column_stack([np.interp(tool_tau, known_tau, axis)
+                                    for axis in known_points.T])
         legs = leg_geometry(robot, platform, inverse_kinematics(robot, platform))
         platform_per_com = np.linalg.inv(com_jacobian(legs, joint_jacobian(legs), self.masses))
         com = centre_of_mass(robot, platform, self.masses, legs.elbows)
-        tool = np.einsum('nrd,nk->nrkd', platform_per_com, positions).reshape(len(t), 3, -1)
+        positions = knot_integrals(tool_tau * duration, duration, KNOTS)[2]
+        tool = np.einsum('nrd,nk->nrkd', platform_per_com, positions)
+        tool = tool.reshape(len(tool_tau), 3, -1)
         offset = platform + np.einsum('nrd,nd->nr', platform_per_com, self.ends[0] - com)
         checked, bands, residuals = [], [], []
         if frame is not None:
@@ -378,8 +393,9 @@ class _ArchLP:
                                                                   mode.damping), load))
         _, rates, positions = knot_integrals(t[-1:], duration, KNOTS)
         rest = np.vstack([_per_axis(rates)[0], _per_axis(positions)[0]])  # S'(T), S(T) - S(0)
-        return _Model(t, tau, points / duration, self.corridor.windows(tau, self.gate),
-                      kinematics, rest, reaction, free, tool, offset, bands, residuals, checked)
+        return _Model(t, points / duration, tool_tau, np.searchsorted(tool_tau, tau),
+                      self.corridor.windows(tool_tau, self.gate), kinematics, rest, reaction,
+                      free, tool, offset, bands, residuals, checked)
 
     def solve(self, durations, decide=True):
         """
@@ -417,7 +433,7 @@ class _ArchLP:
                                   force[broken] / norms[broken, None], None))
             bands = band_cuts(model, values, self.tolerance)
             self.cuts += bands
-            corridor = self.corridor.cuts(tool, model.windows, model.tau)
+            corridor = self.corridor.cuts(tool, model.windows, model.tool_tau)
             if len(corridor[0]):
                 self.cuts.append(('corridor', *corridor))
             converged = len(self.cuts) == known
@@ -429,7 +445,7 @@ class _ArchLP:
                 reported = norms.max() if converged else peak
                 if failed:
                     return _Solution(np.asarray(durations, dtype=float),
-                                     np.array([reported * self.budget]), model.t, None)
+                                     np.array([reported * self.budget]), model.t, None, None)
                 return self._solution(model, durations, values, reported, tool)
             held = pool @ np.r_[values, peak] > upper + ROW_TOLERANCE
             held[working] = False
@@ -485,11 +501,11 @@ class _ArchLP:
         """Follow the LP's CoM with the platform, and keep it as the next linearisation's."""
         accelerations, rates, positions = (_per_axis(matrix) @ values
                                            for matrix in model.kinematics)
-        motion, _ = follow_com(self.robot, self.masses, tool, self.ends[0] + positions, rates,
-                               accelerations)
-        self.reference = (model.tau, motion.platform_positions)
+        motion, _ = follow_com(self.robot, self.masses, tool[model.samples],
+                               self.ends[0] + positions, rates, accelerations)
+        self.reference = (model.tool_tau[model.samples], motion.platform_positions)
         return _Solution(np.asarray(durations, dtype=float), np.array([peak * self.budget]),
-                         model.t, motion)
+                         model.t, values, motion)
 
     def _rows(self, model, cut):
         """Return the LP rows of ``cut`` at the duration of ``model`` and their upper bounds."""
@@ -503,11 +519,11 @@ class _ArchLP:
             return (np.hstack([np.einsum('rd,rdv->rv', second, model.reaction[points]),
                                -np.ones((len(points), 1))]),
                     -np.einsum('rd,rd->r', second, model.free[points]))
-        samples = np.rint(first * (len(model.t) - 1)).astype(int)
+        points = _nearest(model.tool_tau, first)
         # g . P(t) <= h in mm, P linearised around the last solution
-        return (1e3 * np.hstack([np.einsum('rd,rdv->rv', second, model.tool[samples]),
-                                 np.zeros((len(samples), 1))]),
-                1e3 * (third - np.einsum('rd,rd->r', second, model.tool_offset[samples])))
+        return (1e3 * np.hstack([np.einsum('rd,rdv->rv', second, model.tool[points]),
+                                 np.zeros((len(points), 1))]),
+                1e3 * (third - np.einsum('rd,rd->r', second, model.tool_offset[points])))
 
     def _load(self, model, rows, upper):
         """Pass HiGHS the LP of the rest equalities and ``rows`` (<= ``upper``), cold."""

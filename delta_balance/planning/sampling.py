@@ -12,10 +12,10 @@ class PlanningError(DeltaBalanceError):
     """A move that cannot be planned, or whose plan breaks a limit of the robot."""
 
 
-def sample_times(duration, rate):
-    """0 .. duration, both ends included, spaced by at most 1 / rate."""
+def sample_times(duration, rate, intervals=1):
+    """0 .. duration, both ends included, spaced by at most 1 / rate, in ``intervals`` k steps."""
     duration, rate = as_positive('duration', duration), as_positive('rate', rate)
-    count = math.ceil(duration * rate - 1e-9) + 1
+    count = intervals * math.ceil(duration * rate / intervals - 1e-9) + 1
     if count > MAX_SAMPLES:
         raise PlanningError(f'duration {duration} s at rate {rate} Hz makes {count} samples, '
                             f'more than {MAX_SAMPLES}')
