@@ -76,7 +76,7 @@ def robot():
 
 @pytest.fixture(scope='session')
 def com_arch_cycle(robot):
-    """Plan the standard cycle by com_arch once for every module: it takes minutes of LPs."""
+    """Plan the standard cycle by com_arch once for every module that checks it."""
     from delta_balance.planning.pick_place import (BUDGET, LIFT, OBJECT_MASS, plan_cycle,
                                                    standard_cycle)
     return plan_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET, 'com_arch')

@@ -410,8 +410,10 @@ class _ArchLP:
         With ``decide``, the rounds stop once they decide the duration against the budget:
         the LP's peak over it fails it (a lower bound of the least: rounds only add rows);
         a solution inside the corridor and the band whose exact peak is within it passes it.
-        Either reports the LP's peak, the least's estimate for the duration search's step
-        (a failed one without its motion).
+        While the LP's peak is within the budget, every point over the budget is cut, not
+        only those over the polyhedral norm's error: within that error the rounds converged
+        over the budget and failed the duration.  Either reports the LP's peak, the least's
+        estimate for the duration search's step (a failed one without its motion).
         """
         model = self.model(float(durations[0]))
         pool, upper = self._pool(model, self.cuts)
@@ -427,7 +429,10 @@ class _ArchLP:
             tool = model.tool @ values + model.tool_offset
             known = len(self.cuts)
             norms = np.linalg.norm(force, axis=1)
-            broken = force_cut_points(norms, peak * (1.0 + ARCH_FORCE_TOLERANCE))
+            bound = peak * (1.0 + ARCH_FORCE_TOLERANCE)
+            if decide:
+                bound = min(bound, max(peak, 1.0 + PEAK_SLACK))
+            broken = force_cut_points(norms, bound)
             if len(broken):
                 self.cuts.append(('force', model.points[broken],
                                   force[broken] / norms[broken, None], None))
