@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 from delta_balance import PlanningError
 from delta_balance.model.frame import FrameMode
-from delta_balance.model.frame_response import (frame_figures, frame_reaction,
+from delta_balance.model.frame_response import (axis_reaction_basis, frame_figures, frame_reaction,
                                                 frame_reaction_basis, FrameState,
                                                 free_force_bound, free_response,
                                                 modal_response, peak_frame_reaction,
@@ -64,6 +64,21 @@ def test_the_basis_at_the_midpoints_is_frame_reaction_on_the_refined_grid(robot)
     for column in range(3):
         np.testing.assert_allclose(basis[:, :, column], frame_reaction(
             robot.frame, fine_t, fine_forces[:, :, column], 27.5), rtol=0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize('midpoints', [False, True])
+def test_the_axis_basis_is_frame_reaction_of_each_series_along_each_axis(robot, midpoints):
+    rng = np.random.default_rng(5)
+    t = np.sort(rng.uniform(0.0, 0.3, 40))
+    series = rng.normal(size=(40, 3)) * 300.0
+    basis = axis_reaction_basis(robot.frame, t, series, 27.5, midpoints=midpoints)
+    fine_t, fine_series = with_midpoints(t, series) if midpoints else (t, series)
+    for column in range(9):
+        force = np.zeros((len(fine_t), 3))
+        force[:, column % 3] = fine_series[:, column // 3]
+        np.testing.assert_allclose(basis[:, :, column],
+                                   frame_reaction(robot.frame, fine_t, force, 27.5),
+                                   rtol=0.0, atol=1e-9)
 
 
 def test_the_peak_between_samples_is_seen(robot):

@@ -139,23 +139,57 @@ def frame_reaction_basis(frame, t, forces, riding_mass, midpoints=False):
     """
     t, forces = np.asarray(t, dtype=float), np.asarray(forces, dtype=float)
     omega, damping, mass, directions = _mode_arrays(frame)
-    basis = forces.shape[2]
     loads = np.swapaxes(directions @ forces, 1, 2) / mass  # (N, V, K): V columns a mode
-    loads = np.ascontiguousarray(np.swapaxes(loads, 1, 2))
-    shape, loads = loads.shape, loads.reshape(len(t), -1)
-    column_omega, column_damping = np.repeat(omega, basis), np.repeat(damping, basis)
-    lam = _eigenvalue(column_omega, column_damping)
+    shape = loads.shape
+    accelerations = _modal_accelerations(t, loads.reshape(len(t), -1), np.tile(omega, shape[1]),
+                                         np.tile(damping, shape[1]), midpoints)
+    if midpoints:
+        forces = with_midpoints(t, forces)[1]
+    return forces - float(riding_mass) * np.swapaxes(
+        accelerations.reshape((len(forces),) + shape[1:]) @ directions, 1, 2)
+
+
+def axis_reaction_basis(frame, t, series, riding_mass, midpoints=False):
+    """
+    :func:`frame_reaction_basis` of each of V series ``series`` (N, V) N along x, y and z.
+
+    Returns (N, 3, 3 V), or at the midpoints too as there, column 3 v + axis: the shaking
+    force series[:, v] along that axis.  Each mode responds to a series along any axis as
+    to the series itself times the direction's component, so the modes' response is formed
+    for the V series, not for all 3 V forces.
+    """
+    t, series = np.asarray(t, dtype=float), np.asarray(series, dtype=float)
+    omega, damping, mass, directions = _mode_arrays(frame)
+    count = series.shape[1]
+    loads = (series[:, :, None] / mass).reshape(len(t), -1)  # (N, V K)
+    accelerations = _modal_accelerations(t, loads, np.tile(omega, count),
+                                         np.tile(damping, count), midpoints)
+    if midpoints:
+        series = with_midpoints(t, series)[1]
+    # the base's acceleration, sum_k d_k (d_k . e_axis) a_k, of each series and axis
+    pairs = (directions[:, :, None] * directions[:, None, :]).reshape(len(mass), 9)
+    reaction = -float(riding_mass) * (accelerations.reshape(-1, len(mass)) @ pairs)
+    reaction = reaction.reshape(len(series), count, 3, 3)
+    reaction[:, :, np.arange(3), np.arange(3)] += series[:, :, None]
+    reaction = np.ascontiguousarray(reaction.transpose(0, 2, 1, 3))
+    return reaction.reshape(len(series), 3, 3 * count)
+
+
+def _modal_accelerations(t, loads, omega, damping, midpoints):
+    """
+    Return x'' of modes (w, zeta: (F,) each) under the loads (N, F) m/s^2: (N, F) or (2N - 1, F).
+
+    From rest at t[0], linear between samples, exact; with ``midpoints`` halfway too.
+    """
+    lam = _eigenvalue(omega, damping)
     q = _propagate(t, *_hold_steps(t, loads, lam), -lam.real)
     if midpoints:
         rising, holding, half_decay, which = _hold_factors(0.5 * (t[1:] - t[:-1]), lam)
-        _, q, loads, forces = with_midpoints(t, q, loads, forces)
+        _, q, loads = with_midpoints(t, q, loads)
         q[1::2] = (half_decay[which] * q[:-1:2] + loads[1::2] * rising[which]
                    + loads[:-1:2] * holding[which])
-        shape = (len(q),) + shape[1:]
     displacements, velocities = _states(q, lam)
-    accelerations = (loads - 2.0 * column_damping * column_omega * velocities
-                     - column_omega ** 2 * displacements).reshape(shape)
-    return forces - float(riding_mass) * (directions.T @ accelerations)
+    return loads - 2.0 * damping * omega * velocities - omega ** 2 * displacements
 
 
 def oscillator_response(t, load, omega, damping):

@@ -4,7 +4,7 @@ The arch as one LP in 3-D: the CoM free inside a corridor, the frame still (issu
 The unknown is the CoM trajectory S(t) of the whole arch, its S'' piecewise linear on KNOTS
 intervals in each of x, y, z (in the gate search, in the vertical plane through its ends:
 PLANE_SPAN).  The shaking force -M S'' is linear in the knots' values, so
-is the force on the compliant frame F - M a (frame_response.frame_reaction_basis, at the
+is the force on the compliant frame F - M a (frame_response.axis_reaction_basis, at the
 samples and halfway between them), every mode's residual at the arch's end and S(t) itself.
 The tool P is a smooth function of S (the inverse of model/mass_model), linearised around
 the last solution, P ~ P_ref + G^-1 (S - S_ref): the corridor is a set of linear
@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import functools
 import math
 
-from delta_balance.model.frame_response import (band_count, band_frequencies, frame_figures,
-                                                frame_reaction, frame_reaction_basis,
+from delta_balance.model.frame_response import (axis_reaction_basis, band_count,
+                                                band_frequencies, frame_figures, frame_reaction,
                                                 peak_frame_reaction, residual_weights,
                                                 with_midpoints)
 from delta_balance.model.kinematics import inverse_kinematics, joint_jacobian, leg_geometry
@@ -70,9 +70,9 @@ simplex on every later iteration.
 PLANE_SPAN = 1e-3
 """
 m: the gate search keeps S in the vertical plane through CoM ends this far apart or more.
-Its 50 unknowns, not 75, solve about 3 times as fast, and the gate it finds serves the arches
-in 3-D as well.  The arches themselves stay in 3-D: out of the plane the LP shapes the x and
-y modes apart (0.4 % shorter over the bench's random picks, 2 % on a diagonal one).
+Its 2 (KNOTS + 1) unknowns, not 3 (KNOTS + 1), solve several times as fast, and the gate it
+finds serves the arches in 3-D as well.  The arches themselves stay in 3-D: out of the plane
+the LP shapes the x and y modes apart, and the arches come out shorter (doc/cycles.md).
 """
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 _E_Z = np.array([0.0, 0.0, 1.0])
@@ -359,12 +359,14 @@ class _ArchLP:
         t = sample_times(duration, self.rate, KNOTS)  # the knots on samples: S'' is exact
         tau = t / duration
         kinematics = knot_integrals(t, duration, KNOTS)
-        accelerations, _, positions = kinematics
-        forces = -mass / self.budget * _per_axis(accelerations)
-        points, reaction = with_midpoints(t, forces)
+        accelerations = kinematics[0]
+        forces = -mass / self.budget * accelerations  # along each axis in turn
+        points = with_midpoints(t)[0]
         free = np.zeros((len(points), 3))
-        if frame is not None:
-            reaction = frame_reaction_basis(frame, t, forces, mass, midpoints=True)
+        if frame is None:
+            reaction = with_midpoints(t, _per_axis(forces))[1]
+        else:
+            reaction = axis_reaction_basis(frame, t, forces, mass, midpoints=True)
             if self.ringing is not None:
                 free = frame_reaction(frame, points, free, mass, self.ringing) / self.budget
         tool_tau = np.union1d(tau, (self.gate, 1.0 - self.gate))
@@ -375,8 +377,8 @@ class _ArchLP:
         platform_per_com = np.linalg.inv(com_jacobian(legs, joint_jacobian(legs), self.masses))
         com = centre_of_mass(robot, platform, self.masses, legs.elbows)
         positions = knot_integrals(tool_tau * duration, duration, KNOTS)[2]
-        tool = np.einsum('nrd,nk->nrkd', platform_per_com, positions)
-        tool = tool.reshape(len(tool_tau), 3, -1)
+        tool = (platform_per_com[:, :, None, :] * positions[:, None, :, None]).reshape(
+            len(tool_tau), 3, -1)
         offset = platform + np.einsum('nrd,nd->nr', platform_per_com, self.ends[0] - com)
         checked, bands, residuals = [], [], []
         if frame is not None:
@@ -385,8 +387,8 @@ class _ArchLP:
                     mode.frequency, frame.frequency_uncertainty, duration))
                 band = np.concatenate([grid] + [cut[2] for cut in self.cuts
                                                 if cut[0] == 'band' and cut[1] == index])
-                load = -mass / mode.modal_mass * (_per_axis(accelerations).transpose(0, 2, 1)
-                                                  @ mode.direction)
+                load = (-mass / mode.modal_mass * accelerations[:, :, None]
+                        * mode.direction).reshape(len(t), -1)
                 checked.append(len(grid))
                 bands.append(band)
                 residuals.append(complex_product(residual_weights(t, 2.0 * np.pi * band,
