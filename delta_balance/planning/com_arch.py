@@ -36,8 +36,12 @@ import highspy
 import numpy as np
 
 PROFILE = 'com_arch'
-KNOTS = 24
-"""Intervals of S'' over the arch, in time."""
+KNOTS = 18
+"""
+Intervals of S'' over the arch, in time.  Fewer plan faster (every LP row is as long as the
+knot values are many, and the dual simplex works on every row at every iteration) and shape
+the arch less freely: doc/cycles.md has the trade.
+"""
 WALL_MARGIN = 1e-4
 """m the linearised tool keeps inside a column's wall, for the linearisation's error."""
 CORRIDOR_TOLERANCE = 1e-6
