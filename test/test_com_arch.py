@@ -102,7 +102,8 @@ def test_a_duration_decided_early_is_decided_as_the_converged_lp_decides_it(robo
         converged = problem.solve(factor * shortest, decide=False)
         passed = converged.peaks[0] <= BUDGET * (1.0 + PEAK_SLACK)
         assert (decided.peaks[0] <= BUDGET * (1.0 + PEAK_SLACK)) == passed, factor
-        assert decided.peaks[0] <= converged.peaks[0] * (1.0 + 1e-6)
+        # a lower bound, but for the tool linearised anew around the decided one's motion
+        assert decided.peaks[0] <= converged.peaks[0] * (1.0 + 1e-4)
         if passed:  # the sampled plan of its motion, checked as com_arch checks it
             motion = decided.motion
             plan = plan_platform_path(robot, decided.t, motion.platform_positions,

@@ -276,8 +276,9 @@ class _Model:
 
 def force_cut_points(norms, bound):
     """Return which points to cut: those with the force's ``norms`` (P,) over ``bound``."""
-    padded = np.pad(norms, 1, constant_values=-np.inf)
-    peaks = (norms >= padded[:-2]) & (norms >= padded[2:])
+    peaks = np.ones(len(norms), dtype=bool)
+    peaks[1:] &= norms[1:] >= norms[:-1]
+    peaks[:-1] &= norms[:-1] >= norms[1:]
     peaks[::FORCE_CUT_STRIDE] = True
     return np.flatnonzero(peaks & (norms > bound))
 
@@ -422,6 +423,7 @@ class _ArchLP:
         estimate for the duration search's step (a failed one without its motion).
         """
         model = self.model(float(durations[0]))
+        self._merge_cuts()
         pool, upper = self._pool(model, self.cuts)
         working = np.arange(len(pool)) if self.active is None else np.union1d(
             self.active, self.box_rows)
@@ -490,6 +492,36 @@ class _ArchLP:
             elif kind == 'band':
                 kept.append((kind, first, second[np.unique(rows // POLYGON_SIDES)], third))
         return kept
+
+    def _merge_cuts(self):
+        """
+        Merge the cuts of a kind (a mode's, for the band) into one, their rows in order.
+
+        The rows are the same; a duration's first rows are built a kind at a time, not a
+        round's cut at a time.  The working set and the knots' box follow their rows.
+        """
+        counts = _row_counts(self.cuts)
+        keys = [cut[:2] if cut[0] == 'band' else cut[:1] for cut in self.cuts]
+        order = list(dict.fromkeys(keys))
+        if len(order) == len(self.cuts):
+            return
+        starts = np.r_[0, np.cumsum(counts)]
+        merged, moved = [], []
+        for key in order:
+            members = [index for index, other in enumerate(keys) if other == key]
+            parts = [self.cuts[index] for index in members]
+            if key[0] == 'band':
+                merged.append(('band', key[1], np.concatenate([part[2] for part in parts]),
+                               None))
+            else:
+                merged.append((key[0], *(None if part[0] is None else np.concatenate(part)
+                                         for part in zip(*(cut[1:] for cut in parts)))))
+            moved += [np.arange(starts[index], starts[index + 1]) for index in members]
+        position = np.empty(starts[-1], dtype=int)
+        position[np.concatenate(moved)] = np.arange(starts[-1])
+        self.cuts, self.box_rows = merged, position[self.box_rows]
+        if self.active is not None:
+            self.active = position[self.active]
 
     def carry(self, cuts):
         """Start the working set with ``cuts`` (binding_cuts of an arch alike), its rows all in."""
