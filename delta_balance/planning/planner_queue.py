@@ -33,8 +33,8 @@ CYCLE_LEAD = 0.1
 # start, so that start must come after the planning.
 PLANNING_ALLOWANCE = 0.5
 # A profile whose plans take longer is allowed this times the quickest of its last
-# PLANNING_TIMES_KEPT plans (a first plan, its caches cold, takes longer): a com_arch
-# request, about a second to plan, is then planned that far ahead, often from rest.
+# PLANNING_TIMES_KEPT plans (a first plan, its caches cold, takes longer: com_arch's first
+# searches its gates), and a request is then planned that far ahead.
 ALLOWANCE_FACTOR = 1.5
 PLANNING_TIMES_KEPT = 3
 # Ringing whose free vibration pushes on the frame by less than this share of the budget is
