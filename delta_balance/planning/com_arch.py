@@ -509,13 +509,13 @@ class _ArchLP:
         merged, moved = [], []
         for key in order:
             members = [index for index, other in enumerate(keys) if other == key]
-            parts = [self.cuts[index] for index in members]
             if key[0] == 'band':
-                merged.append(('band', key[1], np.concatenate([part[2] for part in parts]),
-                               None))
-            else:
-                merged.append((key[0], *(None if part[0] is None else np.concatenate(part)
-                                         for part in zip(*(cut[1:] for cut in parts)))))
+                merged.append(('band', key[1], np.concatenate([self.cuts[index][2]
+                                                               for index in members]), None))
+            else:  # each field of the members' (points, normals, bounds or None), joined
+                fields = zip(*(self.cuts[index][1:] for index in members))
+                merged.append((key[0], *(None if field[0] is None else np.concatenate(field)
+                                         for field in fields)))
             moved += [np.arange(starts[index], starts[index + 1]) for index in members]
         position = np.empty(starts[-1], dtype=int)
         position[np.concatenate(moved)] = np.arange(starts[-1])
