@@ -13,7 +13,7 @@ class PlanningError(DeltaBalanceError):
 
 
 def sample_times(duration, rate, intervals=1):
-    """0 .. duration, both ends included, spaced by at most 1 / rate, in ``intervals`` k steps."""
+    """0 .. duration, both ends included, at most 1 / rate apart, in k * ``intervals`` steps."""
     duration, rate = as_positive('duration', duration), as_positive('rate', rate)
     count = intervals * math.ceil(duration * rate / intervals - 1e-9) + 1
     if count > MAX_SAMPLES:
