@@ -16,10 +16,12 @@ from delta_balance.planning.pick_place import (frame_force, FRAME_MARGIN, pick_p
                                                plan_cycle, plan_pick_place, ringing_after,
                                                standard_cycle)
 from delta_balance.planning.planner import check_limits, join_plans
-from delta_balance.planning.shaped_arch import (SCALE_TOLERANCE, SERVO_MARGIN, shaped_arch,
-                                                shortest_durations)
+from delta_balance.planning.shaped_arch import (load_lp, run_lp, SCALE_TOLERANCE, SERVO_MARGIN,
+                                                shaped_arch, shortest_durations)
+import highspy
 import numpy as np
 import pytest
+from scipy.optimize import linprog
 
 FORCE = 1000.0
 LIFT = 0.025
@@ -295,3 +297,27 @@ def test_one_segment_s_search_brackets_a_jump_of_its_peak(monkeypatch):
     found = shortest_durations(problem, 0.0).durations[0] / problem.rigid_durations[0]
     assert problem.jump <= found <= problem.jump * (1.0 + SCALE_TOLERANCE)
     assert problem.solves <= 12, problem.solves
+
+
+def test_an_lp_stopped_at_the_iteration_limit_goes_on_from_its_basis(monkeypatch):
+    """A solve cut off at SIMPLEX_ITERATIONS is finished from its basis: scipy's optimum."""
+    rng = np.random.default_rng(3)
+    directions = rng.normal(size=(400, 8))
+    matrix = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    cost = rng.normal(size=8)
+    highs = highspy.Highs()
+    highs.setOptionValue('output_flag', False)
+    load_lp(highs, matrix, cost, 0, np.zeros(0), np.ones(len(matrix)), None)
+    highs.run()
+    iterations = highs.getInfo().simplex_iteration_count
+    assert iterations >= 10
+    optimum = linprog(cost, A_ub=matrix, b_ub=np.ones(len(matrix)), bounds=(None, None)).fun
+
+    monkeypatch.setattr(shaped_arch_module, 'SIMPLEX_ITERATIONS', (iterations + 1) // 2 + 2)
+    highs.clearSolver()
+    x, basis = run_lp(highs)
+    assert x is not None and basis is not None
+    assert cost @ x == pytest.approx(optimum, rel=1e-9)
+    monkeypatch.setattr(shaped_arch_module, 'SIMPLEX_ITERATIONS', iterations // 4)
+    highs.clearSolver()
+    assert run_lp(highs) == (None, None)  # two runs cut off: no solution

@@ -66,6 +66,8 @@ FIRST_BASES = 32
 """Arch shapes whose first LP's basis starts the next arch of that shape."""
 MAX_TIGHTENINGS = 6
 """Exact checks that fail and tighten the LP before the arch is refused."""
+SIMPLEX_ITERATIONS = 5000
+"""Dual simplex iterations after which an LP is taken as stalled (they take hundreds)."""
 _TURNS = np.exp(-2j * np.pi * np.arange(POLYGON_SIDES) / POLYGON_SIDES)[None, :, None]
 
 
@@ -313,8 +315,19 @@ def load_lp(highs, matrix, cost, peaks, equalities, upper, basis):
 
 
 def run_lp(highs):
-    """Solve the LP that ``highs`` holds: its solution and basis, (None, None) if not optimal."""
+    """
+    Solve the LP that ``highs`` holds: its solution and basis, (None, None) if not optimal.
+
+    A dual simplex that stalls on the state HiGHS keeps between solves (SIMPLEX_ITERATIONS)
+    is run again from its basis with that state cleared.
+    """
+    highs.setOptionValue('simplex_iteration_limit', SIMPLEX_ITERATIONS)
     highs.run()
+    if highs.getModelStatus() == highspy.HighsModelStatus.kIterationLimit:
+        basis = highs.getBasis()
+        highs.clearSolver()
+        highs.setBasis(basis)
+        highs.run()
     if highs.getModelStatus() != highspy.HighsModelStatus.kOptimal:
         return None, None
     return np.array(highs.getSolution().col_value), highs.getBasis()
