@@ -16,8 +16,9 @@ from delta_balance.planning.pick_place import (frame_force, FRAME_MARGIN, pick_p
                                                plan_cycle, plan_pick_place, ringing_after,
                                                standard_cycle)
 from delta_balance.planning.planner import check_limits, join_plans
-from delta_balance.planning.shaped_arch import (load_lp, run_lp, SCALE_TOLERANCE, SERVO_MARGIN,
-                                                shaped_arch, shortest_durations)
+from delta_balance.planning.shaped_arch import (keep_latest, KEPT_KEYS, load_lp, run_lp,
+                                                SCALE_TOLERANCE, SERVO_MARGIN, shaped_arch,
+                                                shortest_durations)
 import highspy
 import numpy as np
 import pytest
@@ -321,3 +322,15 @@ def test_an_lp_stopped_at_the_iteration_limit_goes_on_from_its_basis(monkeypatch
     monkeypatch.setattr(shaped_arch_module, 'SIMPLEX_ITERATIONS', iterations // 4)
     highs.clearSolver()
     assert run_lp(highs) == (None, None)  # two runs cut off: no solution
+
+
+def test_a_cache_of_arches_alike_keeps_its_latest_keys():
+    """A cell whose every object weighs differently does not grow the caches without end."""
+    cache = {}
+    for key in range(KEPT_KEYS + 5):
+        keep_latest(cache, key, -key)
+    keep_latest(cache, 5, 'again')  # used again: now the latest
+    keep_latest(cache, 'new', 0)
+    assert len(cache) == KEPT_KEYS
+    assert list(cache)[:2] == [7, 8] and list(cache)[-2:] == [5, 'new']
+    assert cache[5] == 'again' and cache[KEPT_KEYS + 4] == -(KEPT_KEYS + 4)

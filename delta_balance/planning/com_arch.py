@@ -29,9 +29,9 @@ from delta_balance.planning.sampling import PlanningError, sample_times
 from delta_balance.planning.shaped import BAND_DENSITY, CHECK_SLACK, on_rest, POLYGON_SIDES
 from delta_balance.planning.shaped_arch import (band_cuts, BAND_MARGIN, band_rows, blas_pools,
                                                 complex_product, dense_rows, FORCE_CUT_TOLERANCE,
-                                                FRAME_MARGIN, limit_factor, load_lp,
-                                                MAX_ROUNDS, MAX_TIGHTENINGS, PEAK_SLACK, run_lp,
-                                                shortest_durations, START_SCALE)
+                                                FRAME_MARGIN, keep_latest, limit_factor,
+                                                load_lp, MAX_ROUNDS, MAX_TIGHTENINGS, PEAK_SLACK,
+                                                run_lp, shortest_durations, START_SCALE)
 import highspy
 import numpy as np
 
@@ -592,8 +592,8 @@ class _ArchLP:
 _LAST_GATES = {}
 """
 The gate searched for the last arch of each payload, lift and mount (a frame or none): the
-next arch alike takes it unsearched, as a cell plans arches alike one after another (a
-bounded set of keys).  Any gate is feasible; only the least duration depends on it.
+next arch alike takes it unsearched, as a cell plans arches alike one after another (the
+latest KEPT_KEYS).  Any gate is feasible; only the least duration depends on it.
 """
 
 
@@ -662,7 +662,7 @@ def _com_arch(robot, corridor, payload, max_frame_force, rate, ringing, gate):
         problem.use_gate(_LAST_GATES[key] if gate is None else gate)
     else:
         _gate(problem)
-        _LAST_GATES[key] = problem.gate
+        keep_latest(_LAST_GATES, key, problem.gate)
     gate = problem.gate
     problem.carry(_LAST_CUTS.get(key, []))
     for _ in range(MAX_TIGHTENINGS):
@@ -697,7 +697,7 @@ def _com_arch(robot, corridor, payload, max_frame_force, rate, ringing, gate):
                                        ringing)
         if worst <= tolerance * (1.0 + CHECK_SLACK) and \
                 peak <= max_frame_force * (1.0 + FRAME_MARGIN):
-            _LAST_CUTS[key] = problem.binding_cuts()
+            keep_latest(_LAST_CUTS, key, problem.binding_cuts())
             return plan
         if frame is not None:
             problem.tolerance *= min(1.0, frame.residual_tolerance / worst)

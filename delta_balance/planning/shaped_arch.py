@@ -62,8 +62,8 @@ The LP keeps the force on the frame this fraction under the budget: the complian
 simulator's servo and its stepped frame, which the model lacks, add about that where sigma''
 turns fast (doc/cycles.md).
 """
-FIRST_BASES = 32
-"""Arch shapes whose first LP's basis starts the next arch of that shape."""
+KEPT_KEYS = 32
+"""Keys (shapes, payloads) that each cache of the last arch alike keeps, the latest."""
 MAX_TIGHTENINGS = 6
 """Exact checks that fail and tighten the LP before the arch is refused."""
 SIMPLEX_ITERATIONS = 5000
@@ -273,10 +273,7 @@ class _ArchProblem:
             return None, None
         if self.first:
             self.first = False
-            _FIRST_BASES.pop(self.shape, None)
-            _FIRST_BASES[self.shape] = self.basis
-            while len(_FIRST_BASES) > FIRST_BASES:
-                _FIRST_BASES.pop(next(iter(_FIRST_BASES)))
+            keep_latest(_FIRST_BASES, self.shape, self.basis)
         pieces = np.split(x[:count], np.cumsum(self.sizes)[:-1])
         sigma = np.concatenate([on_rest(piece, rest, values)
                                 for piece, (rest, values) in zip(pieces, self.rest)])
@@ -379,11 +376,19 @@ def dense_rows(matrix):
             np.tile(np.arange(columns, dtype=np.int32), rows), matrix.ravel())
 
 
+def keep_latest(cache, key, value):
+    """Set ``cache[key] = value`` as its latest key, and drop its oldest past KEPT_KEYS."""
+    cache.pop(key, None)
+    cache[key] = value
+    while len(cache) > KEPT_KEYS:
+        cache.pop(next(iter(cache)))
+
+
 _LAST_FACTORS = {}
 """
 The duration factors of the last arch planned, by problem class, segment count and payload:
-the first guess of the next, as a cell plans arches alike one after another (a bounded set of
-keys).
+the first guess of the next, as a cell plans arches alike one after another (the latest
+KEPT_KEYS).
 """
 
 
@@ -448,10 +453,7 @@ def shortest_durations(problem, lowest):
 
 def _kept(key, best, base):
     """Keep the factors of ``best`` as the next search's first guess, and return it."""
-    _LAST_FACTORS.pop(key, None)
-    _LAST_FACTORS[key] = best.durations / base
-    while len(_LAST_FACTORS) > FIRST_BASES:  # a payload per key: keep the latest
-        _LAST_FACTORS.pop(next(iter(_LAST_FACTORS)))
+    keep_latest(_LAST_FACTORS, key, best.durations / base)
     return best
 
 
