@@ -4,13 +4,13 @@ Pick-and-place cycles over the topics: the real executables as processes, a cell
 One cycle request message asks for a pick and place; each bad request is refused with its
 reason and the next valid one still runs; 100 cycles run without a gap, every move measured,
 the object carried exactly between the pick and the place; 30 requests, each a new pick and
-place, run without a gap too; with the planner's profile com_arch, new picks run as planned.
+place, run without a gap too, by com_shaped and by com_arch.
 """
 
 import os
 
 from delta_balance.demo.processes import NodeProcesses, NODES
-from delta_balance.nodes.cell_controller import CellController, CycleLog
+from delta_balance.nodes.cell_controller import CellController, CycleLog, REQUESTS_AHEAD
 from delta_balance.nodes.cycle_request import cycle_message
 from delta_balance.nodes.support import with_default_namespace
 from delta_balance.planning.pick_place import (BUDGET, LIFT, OBJECT_MASS, random_requests,
@@ -27,8 +27,6 @@ CYCLES = 100
 RANDOM_PICKS = 30
 PROFILE = 'com_shaped'
 ANSWER_TIMEOUT = 60.0  # s, on a loaded machine
-ARCH_PICKS = 2
-ARCH_ANSWER_TIMEOUT = 900.0  # s: com_arch's first arch alike searches its gate (minutes)
 
 
 @pytest.fixture(scope='module')
@@ -113,12 +111,19 @@ def test_a_hundred_cycles_run_without_gaps_every_move_measured(cell, robot):
     assert carried[-2 * (CYCLES - 1):] == [0.0, OBJECT_MASS] * (CYCLES - 1)
 
 
-def test_every_pick_a_new_one_runs_without_a_gap(cell, robot):
-    """30 requests, each with a new pick and place, two kept ahead of the sim (issue 16)."""
+@pytest.mark.parametrize('profile, ahead', [(PROFILE, REQUESTS_AHEAD), ('com_arch', 3)])
+def test_every_pick_a_new_one_runs_without_a_gap(cell, robot, profile, ahead):
+    """
+    30 requests, each a new pick and place, ``ahead`` kept ahead of the sim (issues 16, 20).
+
+    com_arch's plans take longer where the sim and the monitor take most of the two cores:
+    three ahead leave each one more cycle's time (doc/cycles.md).
+    """
     ends = random_requests(robot, RANDOM_PICKS, seed=30)
-    report = cell.play_cycles(ends, LIFT, OBJECT_MASS, PROFILE, BUDGET, timeout=ANSWER_TIMEOUT)
-    assert len(report.requests) == RANDOM_PICKS
-    assert all(request['message'] == Event.QUEUED for request in report.requests)
+    report = cell.play_cycles(ends, LIFT, OBJECT_MASS, profile, BUDGET, timeout=ANSWER_TIMEOUT,
+                              ahead=ahead)
+    assert [(request['message'], request[Key.PROFILE]) for request in report.requests] == \
+        [(Event.QUEUED, profile)] * RANDOM_PICKS
     # each request is the one asked for: its moves end at its place
     for request, (_, place) in zip(report.requests, ends):
         np.testing.assert_allclose(status_vector(request['place']), place,
@@ -126,28 +131,13 @@ def test_every_pick_a_new_one_runs_without_a_gap(cell, robot):
     # no gap in the chain: the sim idles at most 1 ms a cycle between a request and the next
     assert report.idle_time <= 1e-3 * (RANDOM_PICKS - 1), report.lines()
     assert len(report.moves) == sum(int(request[Key.MOVES]) for request in report.requests)
-    assert all(move[Key.INTERRUPTED] == 'false' for move in report.moves)
-    assert report.figure(Key.PREDICTED + Key.FRAME_FORCE, report.requests) <= 1.005 * BUDGET
-    assert report.measured_cycle_time == pytest.approx(report.planned_cycle_time, rel=0.03), \
-        report.lines()
-    assert len(report.answer_times) == RANDOM_PICKS
-
-
-def test_com_arch_plans_cycle_requests_over_the_topics(cell, robot):
-    """Issue 20: the planner's profile com_arch, two new picks; the sim waits while it plans."""
-    ends = random_requests(robot, ARCH_PICKS, seed=31)
-    report = cell.play_cycles(ends, LIFT, OBJECT_MASS, 'com_arch', BUDGET,
-                              timeout=ARCH_ANSWER_TIMEOUT)
-    assert [(request['message'], request[Key.PROFILE]) for request in report.requests] == \
-        [(Event.QUEUED, 'com_arch')] * ARCH_PICKS
-    for request, (_, place) in zip(report.requests, ends):
-        np.testing.assert_allclose(status_vector(request['place']), place, atol=1e-9)
-    assert len(report.moves) == sum(int(request[Key.MOVES]) for request in report.requests)
-    assert all(move[Key.INTERRUPTED] == 'false' and move[Key.PROFILE] == 'com_arch'
+    assert all(move[Key.INTERRUPTED] == 'false' and move[Key.PROFILE] == profile
                for move in report.moves)
+    assert report.figure(Key.PREDICTED + Key.FRAME_FORCE, report.requests) <= 1.005 * BUDGET
     moves = [(move[Key.PEAK_FORCE], move[Key.PREDICTED_PEAK_FORCE]) for move in report.moves]
-    assert report.figure(Key.PREDICTED + Key.FRAME_FORCE, report.requests) <= 1.005 * BUDGET, \
-        report.lines()
     assert report.figure(Key.PEAK_FORCE) <= 1.005 * report.figure(Key.PREDICTED_PEAK_FORCE,
                                                                   report.requests), \
         (report.lines(), 'each move, measured and planned, N:', moves)
+    assert report.measured_cycle_time == pytest.approx(report.planned_cycle_time, rel=0.03), \
+        report.lines()
+    assert len(report.answer_times) == RANDOM_PICKS

@@ -5,7 +5,8 @@ from types import SimpleNamespace
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.planning.pick_place import (frame_force, FRAME_MARGIN,
                                                pick_place_timeline, plan_pick_place)
-from delta_balance.planning.planner_queue import (ALLOWANCE_FACTOR, CYCLE_LEAD, CycleChain,
+from delta_balance.planning.planner_queue import (ALLOWANCE_FACTOR, ANSWER_LAG, CYCLE_LEAD,
+                                                  CycleChain,
                                                   IN_FLIGHT_GRACE, MissedStart, NotReady,
                                                   plan_request, PLANNING_ALLOWANCE,
                                                   PLANNING_TIMES_KEPT, PlanningQueue,
@@ -280,6 +281,33 @@ def test_a_request_is_planned_on_the_ringing_at_its_start(robot, clock):
     rest_ns, rest = chain.request_key(place, pick, place, 0.02, 0.1, 40.0, 'com_shaped',
                                       0.0, 0.1, 1000.0)
     assert rest_ns == clock.ns + LEAD_NS and rest[-1] is None
+
+
+def test_a_chain_s_first_request_leaves_the_next_one_its_planning_allowance(robot, clock):
+    """A request from an idle robot ends late enough for the next to follow, planned in time."""
+    chain = CycleChain(robot, clock.now_ns, clock.monotonic)
+    start, pick, place = robot.home, (0.05, 0.0, -1.05), (-0.05, 0.0, -1.05)
+    request = plan_pick_place(robot, start, pick, place, 0.02, 0.1, 40.0)
+    chain.took('com_arch', 4.0)  # a cold first plan: the next is allowed 6 s
+    allowance = chain.allowance('com_arch')
+    assert allowance > request.duration
+    ready_ns = clock.ns + LEAD_NS
+    start_ns, _ = chain.queue(request, ready_ns, 40.0, 0.0, 'com_arch')
+    end_ns = chain.cycle_end[0]
+    assert start_ns > ready_ns
+    assert end_ns == pytest.approx(ready_ns + (allowance + ANSWER_LAG) * NS, abs=1)
+    assert chain.ringing_at(end_ns, 40.0, 0.0) is not None
+    # the next request, sent on its answer, is planned on the ringing at its end: no gap
+    clock.advance(ANSWER_LAG / 2)
+    next_ns, key = chain.request_key(place, pick, place, 0.02, 0.1, 40.0, 'com_arch', 0.0,
+                                     0.1, 1000.0)
+    assert next_ns == end_ns and key[-1] is not None
+    assert chain.queue(request, next_ns, 40.0, 0.0, 'com_arch')[0] == end_ns  # not idle
+    # a profile not planned on the ringing (so not allowed its planning) starts at once
+    rigid = CycleChain(robot, clock.now_ns, clock.monotonic)
+    rigid.took('com_bangbang', 4.0)
+    assert rigid.queue(request, clock.ns + LEAD_NS, 40.0, 0.0, 'com_bangbang')[0] \
+        == clock.ns + LEAD_NS
 
 
 def test_the_planning_allowance_is_the_quickest_recent_plan_s_of_its_profile(chain):

@@ -52,7 +52,9 @@ HOMING_ANSWER_TIMEOUT = 2.0  # s for the sim's and the monitor's answers to a ho
 # s between two tries of a transiently refused goal or request: a few tries while the chain
 # starts, not a flood that depth-10 readers (the monitor's bag) cannot keep up with.
 RETRY_PERIOD = 0.05
-REQUESTS_AHEAD = 2  # cycle requests queued ahead of the one the sim runs: planning never waits
+# Cycle requests kept queued ahead of the one the sim runs, so that planning never waits:
+# the next one is planned while these run (com_arch's plans need three: doc/cycles.md).
+REQUESTS_AHEAD = 2
 STAMP_TOLERANCE = 1e-6  # s: one instant in two stamps, each float seconds since the epoch
 
 
@@ -169,12 +171,12 @@ class CellController(Node):
             self._sent['payload'] = payload
 
     def play_cycles(self, ends, lift, object_mass, profile, max_shaking_force, progress=None,
-                    timeout=STEP_TIMEOUT):
+                    timeout=STEP_TIMEOUT, ahead=REQUESTS_AHEAD):
         """
         Ask for a pick and place between each (pick, place) of ``ends``; follow every move.
 
-        The tool carries no payload of its own.  REQUESTS_AHEAD requests are kept ahead of
-        the sim: the next one goes out when the sim starts the earliest queued one;
+        The tool carries no payload of its own.  ``ahead`` requests are kept ahead of the
+        sim: the next one goes out when the sim starts the earliest queued one;
         ``progress(index, count, queued)`` as each starts.  Returns the
         :class:`CycleReport` once every move is done and measured; a refused request, a
         rejected move or aborted cycles raise CellError.
@@ -188,10 +190,10 @@ class CellController(Node):
         sent_at = [self._now()]
         self.request_cycle(requests[0], log, timeout)
         sent_at[0] = log.sent
-        for request in requests[1:REQUESTS_AHEAD]:
+        for request in requests[1:ahead]:
             sent_at.append(self._now())
             self._cycle.publish(request)
-        sent, moves, queued = min(REQUESTS_AHEAD, cycles), 0, 0.0
+        sent, moves, queued = min(ahead, cycles), 0, 0.0
         for index in range(cycles):
             answer = self.spin_until(lambda: log.read() and len(log.answers) > index
                                      and log.answers[index],
@@ -420,6 +422,9 @@ def main(argv=None):
     add_cycle_arguments(parser)
     parser.add_argument('--profile', default='com_shaped', choices=PLANNER_PROFILES,
                         help='how the planner plans the cycles (default com_shaped)')
+    parser.add_argument('--ahead', type=positive_int, default=REQUESTS_AHEAD, metavar='N',
+                        help='cycle requests kept queued ahead of the one the sim runs '
+                        f'(default {REQUESTS_AHEAD}; com_arch: 3)')
     args = parser.parse_args(remove_ros_args(argv)[1:])
     rclpy.init(args=support.with_default_namespace(argv))
     controller = CellController()
@@ -434,7 +439,7 @@ def main(argv=None):
             report = controller.play_cycles(
                 ends, args.lift, args.object_mass, args.profile, args.max_shaking_force,
                 progress=lambda index, count, _: print(f'cycle {index}/{count} started',
-                                                       flush=True))
+                                                       flush=True), ahead=args.ahead)
             print('\n'.join(report.lines()))
             return 0
         results = controller.play(paper_scenario(), progress=lambda *figures: print(

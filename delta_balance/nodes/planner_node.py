@@ -262,7 +262,8 @@ class PlannerNode(Node):
         self._follow_cycles()  # planning may have taken a while
         try:
             start_ns, frame_force_now = self._chain.queue(
-                request, planned_ns, values['max_shaking_force'], self._payload)
+                request, planned_ns, values['max_shaking_force'], self._payload,
+                values[Key.PROFILE])
         except MissedStart as missed:
             self.get_logger().info(f'cycle request {values[Key.CYCLE_ID]} planned again, from '
                                    f'rest: {missed}')

@@ -37,6 +37,9 @@ PLANNING_ALLOWANCE = 0.5
 # searches its gates), and a request is then planned that far ahead.
 ALLOWANCE_FACTOR = 1.5
 PLANNING_TIMES_KEPT = 3
+# s from a request's answer to the planner taking the next one that a cell controller sends
+# on it, at the most: a chain's first request leaves that one its allowance.
+ANSWER_LAG = 0.05
 # Ringing whose free vibration pushes on the frame by less than this share of the budget is
 # taken as rest: the request then needs no PLANNING_ALLOWANCE.
 RINGING_FLOOR = 1e-3
@@ -268,17 +271,20 @@ class CycleChain:
         return start_ns, (tuple(np.round(start, 12)), pick, place, lift, object_mass, budget,
                           profile, payload, dwell, rate, ringing)
 
-    def queue(self, request, planned_ns, budget, payload):
+    def queue(self, request, planned_ns, budget, payload, profile=None):
         """
         Queue a planned request's moves after those queued before: return its start, ns.
 
         At ``planned_ns``, the start it was planned for, unless the planning did not keep up
         (without a gap if it did; the moves queued before run on regardless).  A request
         planned from rest starts as soon as the frame is at rest, if that is sooner.  One
-        planned on the ringing at a start it missed meets another ringing: if that pushes
-        the frame over the budget, MissedStart is raised and nothing is queued (plan it again
-        from rest: :meth:`request_key`).  Also return the frame force it is predicted to make
-        from the ringing at its start.
+        that starts an idle chain by a ``profile`` of FRAME_ROWS starts late enough for the
+        next request, sent on its answer, to follow it without a gap: it ends the profile's
+        allowance and the ANSWER_LAG from now, at the earliest.  One planned on the ringing
+        at a start it missed (or left) meets another ringing: if that pushes the frame over
+        the budget, MissedStart is raised and nothing is queued (plan it again from rest:
+        :meth:`request_key`).  Also return the frame force it is predicted to make from the
+        ringing at its start.
         """
         self.forget_ended()  # planning may have taken a while
         end_ns = self.cycle_end[0] if self.cycle_end is not None else 0
@@ -287,6 +293,10 @@ class CycleChain:
         if request.ringing is None and start_ns > ready_ns:
             # planned from rest: it starts as soon as the frame is
             start_ns = min(start_ns, self.rest_ns(ready_ns, budget, payload))
+        if self.cycle_end is None and profile in FRAME_ROWS:
+            # so that the next request follows it (one planned on the ringing meets another)
+            start_ns = max(start_ns, ready_ns + round(
+                (self.allowance(profile) + ANSWER_LAG - request.duration) * NANOSECONDS))
         frame_force_now = request.frame_force
         if self.robot.frame is not None and request.ringing is not None \
                 and start_ns != planned_ns:
