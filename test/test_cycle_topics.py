@@ -111,13 +111,13 @@ def test_a_hundred_cycles_run_without_gaps_every_move_measured(cell, robot):
     assert carried[-2 * (CYCLES - 1):] == [0.0, OBJECT_MASS] * (CYCLES - 1)
 
 
-@pytest.mark.parametrize('profile, ahead', [(PROFILE, REQUESTS_AHEAD), ('com_arch', 3)])
+@pytest.mark.parametrize('profile, ahead', [(PROFILE, REQUESTS_AHEAD), ('com_arch', 4)])
 def test_every_pick_a_new_one_runs_without_a_gap(cell, robot, profile, ahead):
     """
     30 requests, each a new pick and place, ``ahead`` kept ahead of the sim (issues 16, 20).
 
     com_arch's plans take longer where the sim and the monitor take most of the two cores:
-    three ahead leave each one more cycle's time (doc/cycles.md).
+    four ahead leave each two more cycles' time (doc/cycles.md).
     """
     ends = random_requests(robot, RANDOM_PICKS, seed=30)
     report = cell.play_cycles(ends, LIFT, OBJECT_MASS, profile, BUDGET, timeout=ANSWER_TIMEOUT,

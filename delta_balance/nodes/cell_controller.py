@@ -53,7 +53,7 @@ HOMING_ANSWER_TIMEOUT = 2.0  # s for the sim's and the monitor's answers to a ho
 # starts, not a flood that depth-10 readers (the monitor's bag) cannot keep up with.
 RETRY_PERIOD = 0.05
 # Cycle requests kept queued ahead of the one the sim runs, so that planning never waits:
-# the next one is planned while these run (com_arch's plans need three: doc/cycles.md).
+# the next one is planned while these run (com_arch's plans need four: doc/cycles.md).
 REQUESTS_AHEAD = 2
 STAMP_TOLERANCE = 1e-6  # s: one instant in two stamps, each float seconds since the epoch
 
@@ -424,7 +424,7 @@ def main(argv=None):
                         help='how the planner plans the cycles (default com_shaped)')
     parser.add_argument('--ahead', type=positive_int, default=REQUESTS_AHEAD, metavar='N',
                         help='cycle requests kept queued ahead of the one the sim runs '
-                        f'(default {REQUESTS_AHEAD}; com_arch: 3)')
+                        f'(default {REQUESTS_AHEAD}; com_arch: 4)')
     args = parser.parse_args(remove_ros_args(argv)[1:])
     rclpy.init(args=support.with_default_namespace(argv))
     controller = CellController()
