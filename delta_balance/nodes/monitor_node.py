@@ -93,9 +93,12 @@ class MonitorNode(Node):
     """Bag recorder and shaking meter; the measuring is :mod:`delta_balance.analysis.shaking`'s."""
 
     EXECUTABLE = 'monitor_node'
-    # s it keeps reading after a stop: the messages in flight, the planner's kept history
-    # to a reader matched just before, go into the bag
+    # s it keeps reading after a stop: the messages in flight go into the bag
     STOP_DRAIN = 0.3
+    # s after its readers matched the planner's and the sim's writers during which the
+    # history the planner keeps may still be on its way (one writer can match a reader a
+    # while after the reader matched it): a stop within it keeps reading to its end.
+    HISTORY_GRACE = 2.0
 
     def __init__(self, **node_options):
         super().__init__('monitor_node', **node_options)
@@ -109,6 +112,7 @@ class MonitorNode(Node):
         self._retry_at = None  # monotonic time of the next attempt to record, if failed
         self.unrecorded = 0  # messages received while the bag could not be written
         self.measuring = False  # every stream and status of a move is heard
+        self._measuring_since = None  # monotonic s
         self._latest_status = (DiagnosticStatus.OK, Event.NOT_RECORDING,
                                {Key.REASON: 'record is false'})
         if values['record']:
@@ -189,9 +193,17 @@ class MonitorNode(Node):
         if heard and all(subscription.get_publisher_count() > 0
                          for subscription in self._heard_before_measuring):
             self.measuring = True
+            self._measuring_since = time.monotonic()
             self.get_logger().info('measuring: every topic of the planner and the sim is heard')
             self._publish_status(self._latest_status[0], self._latest_status[1],
                                  **self._latest_status[2])
+
+    def drain_deadline(self):
+        """Return until when (monotonic s) a stop keeps reading: see HISTORY_GRACE."""
+        deadline = time.monotonic() + self.STOP_DRAIN
+        if self._measuring_since is None:
+            return deadline
+        return max(deadline, self._measuring_since + self.HISTORY_GRACE)
 
     def destroy_node(self):
         """

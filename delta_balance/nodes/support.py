@@ -162,7 +162,7 @@ def run_node(node_class, description, argv=None):
         while executor.context.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=SHUTDOWN_POLL)
         # what was in flight when the stop came, for a node that keeps it (the recorder)
-        drained = time.monotonic() + getattr(node_class, 'STOP_DRAIN', 0.0)
+        drained = getattr(node, 'drain_deadline', time.monotonic)()
         while executor.context.ok() and time.monotonic() < drained:
             executor.spin_once(timeout_sec=SHUTDOWN_POLL / 10.0)
     except ExternalShutdownException:
