@@ -334,3 +334,27 @@ def test_a_cache_of_arches_alike_keeps_its_latest_keys():
     assert len(cache) == KEPT_KEYS
     assert list(cache)[:2] == [7, 8] and list(cache)[-2:] == [5, 'new']
     assert cache[5] == 'again' and cache[KEPT_KEYS + 4] == -(KEPT_KEYS + 4)
+
+
+class InfeasibleIsland(JumpingPeak):
+    """An LP whose peak falls as T^-2, without a solution on a band of long factors."""
+
+    def __init__(self, island):
+        super().__init__(jump=0.0)
+        self.island = island
+
+    def solve(self, durations):
+        factor = durations[0] / self.rigid_durations[0]
+        if self.island[0] <= factor <= self.island[1]:
+            self.solves += 1
+            return None
+        return super().solve(durations)
+
+
+def test_a_first_guess_without_a_solution_does_not_bracket_the_search(monkeypatch):
+    """Started on the island (the last arch's factor), the search still finds 1.1."""
+    problem = InfeasibleIsland((1.5, 1.6))
+    monkeypatch.setattr(shaped_arch_module, '_LAST_FACTORS', {
+        (type(problem).__name__, 1, problem.payload): np.array([1.55])})
+    found = shortest_durations(problem, 0.0).durations[0] / problem.rigid_durations[0]
+    assert 1.1 <= found <= 1.1 * (1.0 + SCALE_TOLERANCE)

@@ -402,7 +402,9 @@ def shortest_durations(problem, lowest):
     would shorten it by less than SCALE_TOLERANCE.  The peak can jump with the duration (the
     LP's band grid changes with it).  So for one segment (com_arch's arch), a step to or past
     a factor that has passed or failed is a geometric bisection between the two, and the
-    search also ends once they are within SCALE_TOLERANCE.  Several segments are not
+    search also ends once they are within SCALE_TOLERANCE; an LP without a solution (its
+    corridor or band met nowhere on that grid) fails a factor only below one that passed: a
+    first guess too long can meet one.  Several segments are not
     bracketed: each one's peak moves with the others' ringing.  ``problem`` has the
     ``budget``, the ``rigid_durations``, the budget ``asked``, the ``payload`` and
     solve(durations), as _ArchProblem has them.
@@ -423,7 +425,7 @@ def shortest_durations(problem, lowest):
         if len(base) == 1:
             if passed:
                 passing = min(passing, factors[0])
-            else:
+            elif solution is not None or math.isfinite(passing):
                 failed = max(failed, factors[0])
             if passing <= failed * (1.0 + SCALE_TOLERANCE):
                 return _kept(key, best, base)
