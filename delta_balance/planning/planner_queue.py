@@ -279,12 +279,12 @@ class CycleChain:
         (without a gap if it did; the moves queued before run on regardless).  A request
         planned from rest starts as soon as the frame is at rest, if that is sooner.  One
         that starts an idle chain by a ``profile`` of FRAME_ROWS starts late enough for the
-        next request, sent on its answer, to follow it without a gap: it ends the profile's
-        allowance and the ANSWER_LAG from now, at the earliest.  One planned on the ringing
-        at a start it missed (or left) meets another ringing: if that pushes the frame over
-        the budget, MissedStart is raised and nothing is queued (plan it again from rest:
-        :meth:`request_key`).  Also return the frame force it is predicted to make from the
-        ringing at its start.
+        next request, sent on its answer, to follow it without a gap: it ends no sooner than
+        the profile's allowance and ANSWER_LAG after it could have started.  One planned on
+        the ringing at a start it missed (or left) meets another ringing: if that pushes the
+        frame over the budget, MissedStart is raised and nothing is queued (plan it again
+        from rest: :meth:`request_key`).  Also return the frame force it is predicted to make
+        from the ringing at its start.
         """
         self.forget_ended()  # planning may have taken a while
         end_ns = self.cycle_end[0] if self.cycle_end is not None else 0
