@@ -6,9 +6,8 @@ from delta_balance.errors import DeltaBalanceError
 from delta_balance.planning.pick_place import (frame_force, FRAME_MARGIN,
                                                pick_place_timeline, plan_pick_place)
 from delta_balance.planning.planner_queue import (ALLOWANCE_FACTOR, ANSWER_LAG, CYCLE_LEAD,
-                                                  CycleChain,
-                                                  IN_FLIGHT_GRACE, MissedStart, NotReady,
-                                                  plan_request, PLANNING_ALLOWANCE,
+                                                  CycleChain, IN_FLIGHT_GRACE, MissedStart,
+                                                  NotReady, plan_request, PLANNING_ALLOWANCE,
                                                   PLANNING_TIMES_KEPT, PlanningQueue,
                                                   RecentPlans, REST_RESOLUTION, ringing_key,
                                                   SAME_POINT)
