@@ -1,9 +1,10 @@
 """The arch as one LP in 3-D: the CoM free inside the gate corridor (com_arch cycles)."""
 
 from dataclasses import replace
+import math
 
 from delta_balance import PlanningError
-from delta_balance.model.frame_response import peak_frame_reaction
+from delta_balance.model.frame_response import frame_figures, peak_frame_reaction
 from delta_balance.planning import shaped_arch as shaped_arch_module
 from delta_balance.planning.arch import Arch, CornerPath, make_arch
 from delta_balance.planning.com_arch import (_ArchLP, _per_axis, arch_corridor,
@@ -262,3 +263,70 @@ def test_a_corridor_narrower_than_its_margin_is_refused(robot):
     arch = make_arch(robot, *standard_cycle(robot), LIFT)
     with pytest.raises(PlanningError, match='clearance'):
         com_arch(robot, arch, OBJECT_MASS, BUDGET, 1e-5)
+
+
+def test_a_moving_column_is_the_static_one_in_its_objects_frame():
+    """
+    Closed form: a point that rides with a belt stays as far outside its column as at rest.
+
+    The cuts' bounds h0 + h1 T put the wall where the object has moved to at any duration T.
+    """
+    velocity = np.array([0.0, 0.4, 0.0])
+    static = Corridor(np.array([0.0, 0.0, -1.0]), np.array([0.3, 0.0, -1.0]), 0.025, 0.005)
+    moving = replace(static, place_velocity=velocity)
+    tau, duration = np.linspace(0.85, 1.0, 9), 0.2
+    points = np.tile([0.308, 0.0, -0.995], (len(tau), 1))  # 3 mm outside the place column
+    drifts = moving.drifts(tau, duration)
+    assert drifts[1] == pytest.approx(np.outer((tau - 1.0) * duration, velocity))
+    windows = moving.windows(tau, 0.2)
+    riding = points + drifts[1]
+    assert moving.outside(riding, windows, drifts=drifts)[0] == pytest.approx(
+        static.outside(points, windows)[0], abs=1e-12)
+    _, normals, bounds = moving.cuts(riding, windows, tau, duration)
+    for later in (duration, 1.5 * duration):  # the cut, moved with the object: 3 mm off
+        at = riding + moving.drifts(tau, later)[1] - drifts[1]
+        assert np.einsum('rd,rd->r', normals, at) - (bounds[:, 0] + bounds[:, 1] * later) \
+            == pytest.approx(0.003 + 1e-4, abs=1e-9)  # its wall WALL_MARGIN in
+
+
+@pytest.mark.parametrize('speed', [0.1, 0.5])
+def test_an_arch_onto_a_belt_meets_its_object_at_its_velocity(robot, speed):
+    """
+    The way back to a pick on a belt along y, and the carry off it: checked on the samples.
+
+    It ends at the pick with the belt's velocity (the samples' own derivative, not the
+    plan's velocities), below the lift it keeps within the clearance of its moving object,
+    and it leaves the frame within its residual tolerance, the force on it in the budget.
+    """
+    pick, place = standard_cycle(robot)
+    velocity = np.array([0.0, speed, 0.0])
+    back, = com_arch(robot, make_arch(robot, place, pick, LIFT, None, velocity), 0.0, BUDGET,
+                     CLEARANCE)
+    carry, = com_arch(robot, make_arch(robot, pick, place, LIFT, velocity, None), OBJECT_MASS,
+                      BUDGET, CLEARANCE)
+    for plan, at_pick in ((back, -1), (carry, 0)):
+        positions, t = plan.platform_positions, plan.t
+        assert positions[at_pick] == pytest.approx(pick, abs=1e-9)
+        rates = np.gradient(positions, t, axis=0, edge_order=2)
+        assert rates[at_pick] == pytest.approx(velocity, abs=2e-3)  # m/s
+        assert positions[-1 - at_pick] == pytest.approx(place, abs=1e-9)
+        assert np.linalg.norm(rates[-1 - at_pick]) < 2e-3
+        low = (positions[:, 2] < pick[2] + LIFT - 1e-6) & ((t < plan.duration / 2) == (
+            at_pick == 0))
+        riding = pick + np.outer(t - t[at_pick], velocity)
+        assert np.linalg.norm((positions - riding)[low, :2], axis=1).max() <= \
+            CLEARANCE + CORRIDOR_TOLERANCE
+        worst = frame_figures(robot.frame, t, plan.shaking_force)[
+            'frame_worst_residual_amplitude']
+        assert worst <= robot.frame.residual_tolerance * (1.0 + 1e-3)
+        assert peak_frame_reaction(robot.frame, t, plan.shaking_force, plan.moving_mass) <= \
+            BUDGET * (1.0 + FRAME_MARGIN)
+        check_limits(robot, plan)
+
+
+def test_a_belt_that_is_not_level_or_finite_is_refused(robot):
+    pick, place = standard_cycle(robot)
+    for velocity, reason in (((0.0, 0.1, 0.05), 'horizontally'),
+                             ((0.0, math.nan, 0.0), 'finite'), ((0.1, 0.2), 'three numbers')):
+        with pytest.raises(PlanningError, match=reason):
+            make_arch(robot, pick, place, LIFT, velocity)

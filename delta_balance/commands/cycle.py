@@ -7,7 +7,8 @@ down, pick and place at home height on either side of home, a 2 kg object and a 
 budget, on the rigid base and on the robot's frame (--rigid: the rigid base alone).  Each
 row plans both arches its way (see the notes under the table); with --sim every row is also
 run in the PyBullet simulator, on the compliant frame where the robot has one, the object put
-on and taken off as planned.
+on and taken off as planned.  With --conveyor-speed the pick is on a belt along y: the rows
+that can meet a moving object (planning/conveyor.py) meet it at the pick point.
 """
 
 from dataclasses import replace
@@ -16,8 +17,9 @@ import sys
 
 from delta_balance.cli import add_cycle_arguments, positive_float
 from delta_balance.model.description import load_robot
-from delta_balance.planning.pick_place import (CLEARANCE, DWELL, plan_cycle, ROW_NOTES, ROWS,
-                                               standard_cycle)
+from delta_balance.planning.conveyor import plan_conveyor_cycle
+from delta_balance.planning.pick_place import (BELT_ROWS, CLEARANCE, DWELL, plan_cycle,
+                                               ROW_NOTES, ROWS, standard_cycle)
 from delta_balance.planning.shaped_rows import shaped_modes
 import numpy as np
 
@@ -55,6 +57,9 @@ def add_arguments(parser):
                         help='planning and simulation rate, Hz (default 1000)')
     parser.add_argument('--sim', action='store_true',
                         help='also run every row in the PyBullet simulator')
+    parser.add_argument('--conveyor-speed', type=float, default=None, metavar='M/S',
+                        help='the pick on a belt along y at this speed, m/s: the rows that '
+                             f'meet a moving object (default rows: {",".join(BELT_ROWS)})')
     parser.add_argument('--json', action='store_true', help='print a JSON list of rows')
 
 
@@ -65,13 +70,20 @@ def run(args):
     pick, place = standard_cycle(robot)
     pick = pick if args.pick is None else args.pick
     place = place if args.place is None else args.place
-    names = ROWS if args.profiles is None else args.profiles
+    belt = args.conveyor_speed is not None
+    names = (BELT_ROWS if belt else ROWS) if args.profiles is None else args.profiles
     cycles = []
     for index, name in enumerate(names):  # a row can take minutes (com_arch's LPs)
         print(f'planning {name} ({index + 1}/{len(names)})...', file=sys.stderr, flush=True)
-        cycles.append(plan_cycle(robot, pick, place, args.lift, args.object_mass,
-                                 args.max_shaking_force, row=name, dwell=args.dwell,
-                                 rate=args.rate, clearance=args.clearance))
+        options = {'row': name, 'dwell': args.dwell, 'rate': args.rate,
+                   'clearance': args.clearance}
+        if belt:
+            cycles.append(plan_conveyor_cycle(robot, pick, place, args.lift, args.object_mass,
+                                              args.max_shaking_force,
+                                              (0.0, args.conveyor_speed, 0.0), **options))
+        else:
+            cycles.append(plan_cycle(robot, pick, place, args.lift, args.object_mass,
+                                     args.max_shaking_force, **options))
     table = [{**cycle.summary(), 'shaped_modes': shaped_modes(cycle)} for cycle in cycles]
     if args.sim:
         from delta_balance.sim.pick_place import simulate_cycle
@@ -90,6 +102,7 @@ def run(args):
     print(f'Cycle of {robot.name}: pick {np.round(pick, 4).tolist()} -> place '
           f'{np.round(place, 4).tolist()} m over {args.lift:g} m, {args.object_mass:g} kg '
           f'object, budget {args.max_shaking_force:g} N, dwell {args.dwell:g} s'
+          + (f', the pick on a belt at {args.conveyor_speed:g} m/s along y' if belt else '')
           + ('' if getattr(robot, 'frame', None) is not None else ', no frame (no settling)'))
     columns = COLUMNS + (SIM_COLUMNS if args.sim else ())
     print('  ' + ' '.join(f'{title:{"<" if not style else ">"}{width}s}'

@@ -6,7 +6,7 @@ The gate path is the polyline pick -> pick + lift -> place + lift -> place.  A
 radius chosen so that the path stays within a clearance of the polyline: the blended arch.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 
 from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
@@ -19,11 +19,24 @@ _E_Z = np.array([0.0, 0.0, 1.0])
 
 @dataclass(frozen=True)
 class Arch:
-    """The gate path from ``pick`` to ``place`` (m, base frame) over a ``lift`` (m)."""
+    """
+    The gate path from ``pick`` to ``place`` (m, base frame) over a ``lift`` (m).
+
+    ``pick_velocity`` and ``place_velocity`` (m/s, horizontal) are the belts' there: the arch
+    starts from the pick moving with its object and ends at the place moving with its belt
+    (conveyor picks); zero for a pick or place at rest.
+    """
 
     pick: np.ndarray
     place: np.ndarray
     lift: float
+    pick_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    place_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def moving(self):
+        """Whether either end is on a moving belt."""
+        return bool(np.any(self.pick_velocity != 0.0) or np.any(self.place_velocity != 0.0))
 
     @property
     def corners(self):
@@ -39,25 +52,44 @@ class Arch:
 
     def backwards(self):
         """Return the same gate path from the place back to the pick."""
-        return Arch(self.place, self.pick, self.lift)
+        return Arch(self.place, self.pick, self.lift, self.place_velocity, self.pick_velocity)
 
 
-def make_arch(robot, pick, place, lift):
+def make_arch(robot, pick, place, lift, pick_velocity=None, place_velocity=None):
     """
     Check and return the arch of ``robot`` from ``pick`` to ``place`` over ``lift``.
 
     Refuses (PlanningError) a point that is not three finite numbers, a lift that is not a
-    finite number > 0, and a gate path that leaves the workspace or the joint range
-    anywhere (checked every REACH_STEP m).
+    finite number > 0, a belt velocity (default 0) that is not horizontal, and a gate path
+    that leaves the workspace or the joint range anywhere (checked every REACH_STEP m).
     """
     pick, place = as_point('pick', pick), as_point('place', place)
-    arch = Arch(pick, place, as_positive('lift', lift))
+    arch = Arch(pick, place, as_positive('lift', lift),
+                belt_velocity('pick_velocity', pick_velocity),
+                belt_velocity('place_velocity', place_velocity))
     for name, point in (('pick', pick), ('place', place)):
         _check_reach(robot, f'{name} {np.round(point, 6).tolist()} m', point[None])
     points = polyline_points(arch.corners, REACH_STEP)
     _check_reach(robot, f'the arch from {pick.tolist()} to {place.tolist()} m over a lift of '
                  f'{lift:g} m', points)
     return arch
+
+
+def belt_velocity(name, velocity):
+    """Return a belt's velocity (m/s) as (3,), 0 for None; refuse one not finite and level."""
+    if velocity is None:
+        return np.zeros(3)
+    try:
+        velocity = np.array(velocity, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        raise PlanningError(f'{name} {velocity!r} must be three numbers (x, y, z) in m/s') \
+            from None
+    if not np.all(np.isfinite(velocity)):
+        raise PlanningError(f'{name} {velocity.tolist()} m/s must be finite')
+    if velocity[2] != 0.0:
+        raise PlanningError(f'{name} = {velocity.tolist()} m/s: a belt moves horizontally, its '
+                            'z must be 0')
+    return velocity
 
 
 def polyline_points(corners, step):

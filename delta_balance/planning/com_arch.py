@@ -14,7 +14,7 @@ the windows' gate and the shortest duration are searched outside it.  The sample
 checked exactly afterwards.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import functools
 import math
 
@@ -90,13 +90,18 @@ class Corridor:
     Over [0, t1] the tool is inside the column above ``pick`` and not below it; over
     [t1, t2] it is at or above the floor, the plane through the two lift points (``lift``
     above pick and place) that is level across the transfer; over [t2, T] it is inside the
-    column above ``place`` and not below it.  A slanted transfer has a slanted floor.
+    column above ``place`` and not below it.  A slanted transfer has a slanted floor.  A
+    column on a belt moves with it, at ``pick_velocity`` from the pick at 0 and at
+    ``place_velocity`` to the place at T (m/s, horizontal): the tool lifts off and sets down
+    in its object's frame.  The floor stays.
     """
 
     pick: np.ndarray
     place: np.ndarray
     lift: float
     clearance: float
+    pick_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    place_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @functools.cached_property
     def floor(self):
@@ -117,6 +122,16 @@ class Corridor:
         return np.array([self.pick, self.pick + self.lift * _E_Z, self.place + self.lift * _E_Z,
                          self.place])
 
+    def gate_path(self, gate, duration):
+        """Return the corners at t = 0, t1, t2, T of an arch of ``duration`` s, columns moved."""
+        return self.corners + np.array([0.0, gate, -gate, 0.0])[:, None] * duration * np.array(
+            [self.pick_velocity, self.pick_velocity, self.place_velocity, self.place_velocity])
+
+    def drifts(self, tau, duration):
+        """Return how far each column has moved at ``tau`` (N,) of ``duration`` s, (2, N, 3)."""
+        return np.array([self.pick_velocity * (tau * duration)[:, None],
+                         self.place_velocity * ((tau - 1.0) * duration)[:, None]])
+
     def windows(self, tau, gate):
         """
         Return which window each point at ``tau`` (N,) is in, (3, N): pick, floor, place.
@@ -127,53 +142,64 @@ class Corridor:
         """
         return np.array([tau <= gate, (tau >= gate) & (tau <= 1.0 - gate), tau >= 1.0 - gate])
 
-    def outside(self, points, windows, wall_margin=0.0):
+    def outside(self, points, windows, wall_margin=0.0, drifts=None):
         """
         Return how far (m) each point (N, 3) is outside the corridor, (N,), and each part.
 
         The parts, (4, N): beyond a column's wall (by ``wall_margin`` less), below a column's
-        foot, below the floor; 0 inside.  ``windows`` as :meth:`windows` returns them.
+        foot, below the floor; 0 inside.  ``windows`` as :meth:`windows` returns them, the
+        columns moved by ``drifts`` as :meth:`drifts` returns them (None: at rest).
         """
         parts = np.zeros((3, len(points)))
-        for window, centre in ((windows[0], self.pick), (windows[2], self.place)):
-            radius = np.linalg.norm(points[:, :2] - centre[:2], axis=1)
+        drifts = np.zeros((2, len(points), 3)) if drifts is None else drifts
+        for window, centre in ((windows[0], self.pick + drifts[0]),
+                               (windows[2], self.place + drifts[1])):
+            radius = np.linalg.norm(points[:, :2] - centre[:, :2], axis=1)
             parts[0] = np.where(window, np.maximum(parts[0], radius - self.clearance
                                                    + wall_margin), parts[0])
-            parts[1] = np.where(window, np.maximum(parts[1], centre[2] - points[:, 2]), parts[1])
+            parts[1] = np.where(window, np.maximum(parts[1], centre[:, 2] - points[:, 2]),
+                                parts[1])
         normal, bound = self.floor
         parts[2] = np.where(windows[1], points @ normal - bound, 0.0)
         parts = np.maximum(parts, 0.0)
         return parts.max(axis=0), parts
 
-    def cuts(self, points, windows, tau):
+    def cuts(self, points, windows, tau, duration=0.0):
         """
         Return the half-spaces g . P <= h that the ``points`` break, as (tau, g, h) arrays.
 
         A column's wall is cut by its tangent plane at the point's direction, WALL_MARGIN
-        inside; its foot and the floor are planes already.
+        inside; its foot and the floor are planes already.  The points are at ``tau`` of an
+        arch of ``duration`` s.  Each h is (h0, h1), the bound h0 + h1 T at any duration T:
+        a moving column's wall moves with it.
         """
-        _, parts = self.outside(points, windows, WALL_MARGIN)
+        drifts = self.drifts(tau, duration)
+        _, parts = self.outside(points, windows, WALL_MARGIN, drifts)
         parts = parts > CUT_TOLERANCE
         taus, normals, bounds = [], [], []
-        for window, centre in ((windows[0], self.pick), (windows[2], self.place)):
-            offset = points[:, :2] - centre[:2]
+        for window, centre, drift, velocity, since in (
+                (windows[0], self.pick, drifts[0], self.pick_velocity, tau),
+                (windows[2], self.place, drifts[1], self.place_velocity, tau - 1.0)):
+            offset = points[:, :2] - (centre + drift)[:, :2]
             wall = window & parts[0] & (np.linalg.norm(offset, axis=1)
                                         > self.clearance - WALL_MARGIN)
             normal = np.zeros((wall.sum(), 3))
             normal[:, :2] = offset[wall] / np.linalg.norm(offset[wall], axis=1)[:, None]
             taus.append(tau[wall])
             normals.append(normal)
-            bounds.append(normal @ centre + self.clearance - WALL_MARGIN)
+            bounds.append(np.column_stack([normal @ centre + self.clearance - WALL_MARGIN,
+                                           normal @ velocity * since[wall]]))
             foot = window & (points[:, 2] < centre[2] - CUT_TOLERANCE)
             taus.append(tau[foot])
             normals.append(np.tile(-_E_Z, (foot.sum(), 1)))
-            bounds.append(np.full(foot.sum(), -centre[2]))
+            bounds.append(np.column_stack([np.full(foot.sum(), -centre[2]),
+                                           np.zeros(foot.sum())]))
         normal, bound = self.floor
         low = parts[2]
         taus.append(tau[low])
         normals.append(np.tile(normal, (low.sum(), 1)))
-        bounds.append(np.full(low.sum(), bound))
-        return np.concatenate(taus), np.vstack(normals), np.concatenate(bounds)
+        bounds.append(np.column_stack([np.full(low.sum(), bound), np.zeros(low.sum())]))
+        return np.concatenate(taus), np.vstack(normals), np.vstack(bounds)
 
     def walls(self, windows, tau, sides=8):
         """
@@ -185,20 +211,25 @@ class Corridor:
         normals = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(sides)])
         radius = (self.clearance - WALL_MARGIN) * math.cos(math.pi / sides)
         floor, height = self.floor
-        rows = []
-        for window, centre in ((windows[0], self.pick), (windows[2], self.place)):
-            rows += [(window, normals, normals @ centre + radius), (window, -_E_Z[None],
-                                                                    np.array([-centre[2]]))]
-        rows.append((windows[1], floor[None], np.array([height])))
-        return (np.concatenate([np.repeat(tau[part], len(g)) for part, g, _ in rows]),
-                np.vstack([np.tile(g, (part.sum(), 1)) for part, g, _ in rows]),
-                np.concatenate([np.tile(h, part.sum()) for part, _, h in rows]))
+        rows = []  # (window, normals (R, 3), static bounds (R,), bounds per s of duration)
+        for window, centre, velocity, since in ((windows[0], self.pick, self.pick_velocity, tau),
+                                                (windows[2], self.place, self.place_velocity,
+                                                 tau - 1.0)):
+            rows += [(window, normals, normals @ centre + radius,
+                      np.outer(since, normals @ velocity)),
+                     (window, -_E_Z[None], np.array([-centre[2]]), np.zeros((len(tau), 1)))]
+        rows.append((windows[1], floor[None], np.array([height]), np.zeros((len(tau), 1))))
+        return (np.concatenate([np.repeat(tau[part], len(g)) for part, g, _, _ in rows]),
+                np.vstack([np.tile(g, (part.sum(), 1)) for part, g, _, _ in rows]),
+                np.vstack([np.column_stack([np.tile(h, part.sum()), rate[part].ravel()])
+                           for part, _, h, rate in rows]))
 
 
 def arch_corridor(arch, clearance):
     """Return the Corridor of a planning.arch.Arch: its gate path, ``clearance`` m wide."""
     return Corridor(np.asarray(arch.pick, dtype=float), np.asarray(arch.place, dtype=float),
-                    float(arch.lift), float(clearance))
+                    float(arch.lift), float(clearance), np.asarray(arch.pick_velocity, float),
+                    np.asarray(arch.place_velocity, float))
 
 
 def knot_integrals(t, duration, knots):
@@ -254,7 +285,8 @@ class _Model:
     the linearised tool at the samples and at the gates' instants, whose fractions are
     ``tool_tau`` (M,), the samples' among them at ``samples`` (N,), in the corridor's
     ``windows`` (3, M);
-    ``rest`` (6, V): S'(T) and S(T) - S(0); ``bands``, ``residuals`` and ``checked`` as in
+    ``rest`` (6, V) and ``rest_values`` (6,): S'(T) - S'(0) and S(T) - S(0) - S'(0) T,
+    which the knot values must meet; ``bands``, ``residuals`` and ``checked`` as in
     shaped_arch.
     """
 
@@ -265,6 +297,7 @@ class _Model:
     windows: np.ndarray
     kinematics: tuple
     rest: np.ndarray
+    rest_values: np.ndarray
     reaction: np.ndarray
     free: np.ndarray
     tool: np.ndarray
@@ -301,8 +334,13 @@ class _ArchLP:
         self.robot, self.frame, self.rate, self.ringing = robot, robot.frame, rate, ringing
         self.corridor, self.payload, self.cuts = corridor, payload, []
         self.masses = PointMasses.of(robot, payload)
-        self.ends = centre_of_mass(robot, np.array([corridor.pick, corridor.place]),
-                                   self.masses)
+        ends = np.array([corridor.pick, corridor.place])
+        self.ends = centre_of_mass(robot, ends, self.masses)
+        legs = leg_geometry(robot, ends, inverse_kinematics(robot, ends))
+        # S' at the ends, the platform moving with the belts there: G v, G = dS/dP
+        self.end_rates = np.einsum('nrd,nd->nr', com_jacobian(legs, joint_jacobian(legs),
+                                                              self.masses),
+                                   np.array([corridor.pick_velocity, corridor.place_velocity]))
         self.budget, self.tolerance = budget, tolerance * (1.0 - BAND_MARGIN)
         self.asked = budget  # N, the budget asked for, which refusals name
         mass = self.masses.total
@@ -310,10 +348,14 @@ class _ArchLP:
         self.rigid_durations = np.array([2.0 * math.sqrt(mass * length / budget)])
         displacement = self.ends[1] - self.ends[0]
         across = np.hypot(*displacement[:2])
-        self.plane = None if across < PLANE_SPAN else np.kron(np.eye(KNOTS + 1), np.column_stack(
-            [np.r_[displacement[:2] / across, 0.0], _E_Z]))  # knot values per unknown
+        self.plane = None
+        if across >= PLANE_SPAN:
+            in_plane = np.column_stack([np.r_[displacement[:2] / across, 0.0], _E_Z])
+            leaving = self.end_rates - self.end_rates @ in_plane @ in_plane.T
+            if np.abs(leaving).max() < 1e-12:  # belts out of the plane: S leaves it
+                self.plane = np.kron(np.eye(KNOTS + 1), in_plane)  # knot values per unknown
         self.use_plane(False)
-        self.rest_values = np.r_[np.zeros(3), displacement]
+        self.displacement = displacement
         if self.frame is not None:
             uncertainty, duration = self.frame.frequency_uncertainty, self.rigid_durations[0]
             self.cuts += [('band', index, band_frequencies(mode.frequency, uncertainty, band_count(
@@ -343,7 +385,8 @@ class _ArchLP:
         """
         carried = [cut for cut in self.binding_cuts() if cut[0] == 'force']
         self.gate = gate
-        self.reference = (np.array([0.0, gate, 1.0 - gate, 1.0]), self.corridor.corners)
+        self.reference = (np.array([0.0, gate, 1.0 - gate, 1.0]), self.corridor.gate_path(
+            gate, START_SCALE * self.rigid_durations[0]))
         knots = np.linspace(0.0, 1.0, KNOTS + 1)
         tau = np.union1d(np.linspace(0.0, 1.0, KNOTS * INITIAL_ROW_STEP + 1), (gate, 1.0 - gate))
         directions = np.vstack([np.eye(3), -np.eye(3)])
@@ -384,7 +427,8 @@ class _ArchLP:
         positions = knot_integrals(tool_tau * duration, duration, KNOTS)[2]
         tool = (platform_per_com[:, :, None, :] * positions[:, None, :, None]).reshape(
             len(tool_tau), 3, -1)
-        offset = platform + np.einsum('nrd,nd->nr', platform_per_com, self.ends[0] - com)
+        offset = platform + np.einsum('nrd,nd->nr', platform_per_com, self.ends[0] - com
+                                      + np.outer(tool_tau * duration, self.end_rates[0]))
         checked, bands, residuals = [], [], []
         if frame is not None:
             for index, mode in enumerate(frame.modes):
@@ -400,9 +444,11 @@ class _ArchLP:
                                                                   mode.damping), load))
         _, rates, positions = knot_integrals(t[-1:], duration, KNOTS)
         rest = np.vstack([_per_axis(rates)[0], _per_axis(positions)[0]])  # S'(T), S(T) - S(0)
+        start_rate, end_rate = self.end_rates
         return _Model(t, points / duration, tool_tau, np.searchsorted(tool_tau, tau),
-                      self.corridor.windows(tool_tau, self.gate), kinematics, rest, reaction,
-                      free, tool, offset, bands, residuals, checked)
+                      self.corridor.windows(tool_tau, self.gate), kinematics, rest,
+                      np.r_[end_rate - start_rate, self.displacement - start_rate * duration],
+                      reaction, free, tool, offset, bands, residuals, checked)
 
     def solve(self, durations, decide=True):
         """
@@ -429,7 +475,7 @@ class _ArchLP:
             self.active, self.box_rows)
         self._load(model, pool[working], upper[working])
         for _ in range(MAX_ROUNDS):
-            values, peak = self._run(model.rest)
+            values, peak = self._run(model)
             if values is None:
                 self.active = None
                 return None
@@ -446,7 +492,7 @@ class _ArchLP:
                                   force[broken] / norms[broken, None], None))
             bands = band_cuts(model, values, self.tolerance)
             self.cuts += bands
-            corridor = self.corridor.cuts(tool, model.windows, model.tool_tau)
+            corridor = self.corridor.cuts(tool, model.windows, model.tool_tau, model.t[-1])
             if len(corridor[0]):
                 self.cuts.append(('corridor', *corridor))
             converged = len(self.cuts) == known
@@ -544,8 +590,10 @@ class _ArchLP:
         """Follow the LP's CoM with the platform, and keep it as the next linearisation's."""
         accelerations, rates, positions = (_per_axis(matrix) @ values
                                            for matrix in model.kinematics)
+        start_rate = self.end_rates[0]
         motion, _ = follow_com(self.robot, self.masses, tool[model.samples],
-                               self.ends[0] + positions, rates, accelerations)
+                               self.ends[0] + positions + np.outer(model.t, start_rate),
+                               rates + start_rate, accelerations)
         self.reference = (model.tool_tau[model.samples], motion.platform_positions)
         return _Solution(np.asarray(durations, dtype=float), np.array([peak * self.budget]),
                          model.t, values, motion)
@@ -563,16 +611,17 @@ class _ArchLP:
                                -np.ones((len(points), 1))]),
                     -np.einsum('rd,rd->r', second, model.free[points]))
         points = _nearest(model.tool_tau, first)
-        # g . P(t) <= h in mm, P linearised around the last solution
+        # g . P(t) <= h0 + h1 T in mm, P linearised around the last solution
         return (1e3 * np.hstack([np.einsum('rd,rdv->rv', second, model.tool[points]),
                                  np.zeros((len(points), 1))]),
-                1e3 * (third - np.einsum('rd,rd->r', second, model.tool_offset[points])))
+                1e3 * (third[:, 0] + third[:, 1] * model.t[-1]
+                       - np.einsum('rd,rd->r', second, model.tool_offset[points])))
 
     def _load(self, model, rows, upper):
         """Pass HiGHS the LP of the rest equalities and ``rows`` (<= ``upper``), cold."""
         rest = np.hstack([model.rest, np.zeros((len(model.rest), 1))])
         load_lp(self.highs, self._on_unknowns(np.vstack([rest, rows])),
-                np.r_[np.zeros(self.count), 1.0], 1, self.rest_values, upper, None)
+                np.r_[np.zeros(self.count), 1.0], 1, model.rest_values, upper, None)
 
     def _on_unknowns(self, rows):
         """Return rows on the knot values and the peak as rows on the LP's unknowns."""
@@ -580,20 +629,21 @@ class _ArchLP:
             return rows
         return np.hstack([rows[:, :-1] @ self.columns, rows[:, -1:]])
 
-    def _run(self, rest):
-        """Solve the LP as it stands: the knot values exactly at rest, and the peak."""
+    def _run(self, model):
+        """Solve the LP as it stands: the knot values exactly on its ends, and the peak."""
         x, _ = run_lp(self.highs)
         if x is None:
             return None, None
         values = x[:self.count] if self.columns is None else self.columns @ x[:self.count]
-        return on_rest(values, rest, self.rest_values), x[self.count]
+        return on_rest(values, model.rest, model.rest_values), x[self.count]
 
 
 _LAST_GATES = {}
 """
-The gate searched for the last arch of each payload, lift and mount (a frame or none): the
-next arch alike takes it unsearched, as a cell plans arches alike one after another (the
-latest KEPT_KEYS).  Any gate is feasible; only the least duration depends on it.
+The gate searched for the last arch of each payload, lift, mount (a frame or none) and belt
+velocities at its ends: the next arch alike takes it unsearched, as a cell plans arches alike
+one after another (the latest KEPT_KEYS).  Any gate is feasible; only the least duration
+depends on it.
 """
 
 
@@ -657,7 +707,8 @@ def _com_arch(robot, corridor, payload, max_frame_force, rate, ringing, gate):
     lowest = 0.0
     problem = _ArchLP(robot, corridor, payload, max_frame_force, tolerance, rate, ringing,
                       GATE_RANGE[0])
-    key = (round(float(payload), 6), round(corridor.lift, 4), frame is None)
+    key = (round(float(payload), 6), round(corridor.lift, 4), frame is None,
+           *np.round(np.r_[corridor.pick_velocity, corridor.place_velocity], 4))
     if gate is not None or key in _LAST_GATES:
         problem.use_gate(_LAST_GATES[key] if gate is None else gate)
     else:
@@ -668,8 +719,10 @@ def _com_arch(robot, corridor, payload, max_frame_force, rate, ringing, gate):
     for _ in range(MAX_TIGHTENINGS):
         solution = shortest_durations(problem, lowest)
         for _ in range(SLP_ROUNDS):
-            windows = corridor.windows(solution.t / solution.t[-1], gate)
-            outside = corridor.outside(solution.motion.platform_positions, windows)[0].max()
+            tau = solution.t / solution.t[-1]
+            outside = corridor.outside(solution.motion.platform_positions,
+                                       corridor.windows(tau, gate), 0.0,
+                                       corridor.drifts(tau, solution.t[-1]))[0].max()
             if outside <= CORRIDOR_TOLERANCE:
                 break
             solution = problem.solve(solution.durations, decide=False)

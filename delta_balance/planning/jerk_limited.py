@@ -50,25 +50,61 @@ def ruckig_trajectory(length, max_acceleration, max_jerk=math.inf, start=None, g
     return trajectory
 
 
+def ruckig_state_plan(robot, start, start_velocity, goal, goal_velocity, max_acceleration,
+                      max_jerk=math.inf, payload=0.0, rate=1000.0, profile='ruckig',
+                      check=True):
+    """
+    Plan the move from ``start`` at ``start_velocity`` to ``goal`` at ``goal_velocity``.
+
+    Ruckig times each axis under the same limits (m/s^2, m/s^3), the axes in step: a move
+    onto a moving target (a belt's object) or off it.  The path is Ruckig's, not a line.
+    """
+    generator = InputParameter(3)
+    generator.current_position, generator.current_velocity = list(start), list(start_velocity)
+    generator.target_position, generator.target_velocity = list(goal), list(goal_velocity)
+    generator.max_velocity = [MAX_SPEED] * 3
+    generator.max_acceleration, generator.max_jerk = [max_acceleration] * 3, [max_jerk] * 3
+    trajectory = Trajectory(3)
+    result = Ruckig(3).calculate(generator, trajectory)
+    if result != Result.Working:
+        raise PlanningError(f'Ruckig cannot time the move from {np.round(start, 6).tolist()} m '
+                            f'at {np.round(start_velocity, 6).tolist()} m/s to '
+                            f'{np.round(goal, 6).tolist()} m at '
+                            f'{np.round(goal_velocity, 6).tolist()} m/s: {result}')
+    t = sample_times(trajectory.duration, rate)
+    positions, velocities, accelerations = np.array([trajectory.at_time(time) for time in t]
+                                                    ).transpose(1, 0, 2)
+    return plan_platform_path(robot, t, positions, velocities, accelerations, payload, profile,
+                              check=check)
+
+
 def ruckig_samples(trajectory, t):
     """Return (s, s', s'') of a one-axis Ruckig ``trajectory`` at times ``t``, (3, N)."""
     return np.array([[values[0] for values in trajectory.at_time(time)] for time in t]).T
 
 
 def ruckig_budget_plan(robot, start, goal, max_shaking_force, max_jerk=math.inf, payload=0.0,
-                       rate=1000.0, profile='ruckig'):
+                       rate=1000.0, profile='ruckig', start_velocity=None, goal_velocity=None):
     """
     Plan the Ruckig move whose acceleration limit makes it peak at ``max_shaking_force`` (N).
 
     The peak grows with the acceleration limit until the jerk limit keeps the move from
     reaching it; then the fastest move is taken.  If that breaks a joint velocity or torque
-    limit, the acceleration limit is lowered (brentq again) until the move keeps them.
+    limit, the acceleration limit is lowered (brentq again) until the move keeps them.  With
+    a ``start_velocity`` or a ``goal_velocity`` (m/s) the move is ruckig_state_plan's, else
+    the straight line's.
     """
     force = as_positive('max_shaking_force', max_shaking_force)
+    moving = start_velocity is not None or goal_velocity is not None
+    velocities = [np.zeros(3) if velocity is None else velocity
+                  for velocity in (start_velocity, goal_velocity)]
 
-    def plan(acceleration):
+    def plan(acceleration, check=False):
+        if moving:
+            return ruckig_state_plan(robot, start, velocities[0], goal, velocities[1],
+                                     acceleration, max_jerk, payload, rate, profile, check)
         return ruckig_plan(robot, start, goal, acceleration, max_jerk, payload, rate, profile,
-                           check=False)
+                           check=check)
 
     def excess_force(acceleration):
         return plan(acceleration).peak_shaking_force / force - 1.0
@@ -83,6 +119,10 @@ def ruckig_budget_plan(robot, start, goal, max_shaking_force, max_jerk=math.inf,
         return max(bounds.values()) / candidate.duration - 1.0
 
     low, high = ACCELERATION_RANGE
+    if moving:  # slower, the velocity would change over more than the move's length
+        change = np.linalg.norm(velocities[1] - velocities[0]) ** 2 / (
+            2.0 * max(np.linalg.norm(np.subtract(goal, start)), 1e-9))
+        low = max(low, change)
     if excess_force(low) > 0.0:
         raise PlanningError(f'the {profile} move from {np.round(start, 6).tolist()} m shakes '
                             f'more than max_shaking_force = {force:g} N even at '
@@ -94,7 +134,7 @@ def ruckig_budget_plan(robot, start, goal, max_shaking_force, max_jerk=math.inf,
             raise PlanningError(f'the {profile} move from {np.round(start, 6).tolist()} m '
                                 f'breaks a joint limit even at {low:g} m/s^2')
         high = _passing_root(excess_limits, low, high)
-    return ruckig_plan(robot, start, goal, high, max_jerk, payload, rate, profile)
+    return plan(high, check=True)
 
 
 def _passing_root(excess, low, high):
@@ -108,3 +148,41 @@ def _passing_root(excess, low, high):
     while excess(root) > 0.0:
         root *= 1.0 - 10.0 * SEARCH_TOLERANCE
     return root
+
+
+RUCKIG_CONVEYOR = 'ruckig_conveyor'
+
+
+def ruckig_conveyor_arch(robot, arch, payload, force, rate, clearance):
+    """
+    Plan an arch (planning.arch.Arch) with its ends on belts by Ruckig: three segments.
+
+    Each segment's acceleration limit is searched to the budget; the lift off a moving
+    object and the set-down onto one are timed from and to the belt's velocity (Ruckig's
+    target velocity).  Off a moving pick the lift ends at rest above where its object is by
+    then (half the static lift's time on: the belt's velocity falls to 0 about evenly); onto
+    a moving place the set-down starts at rest above where its object is then.
+    ``clearance`` is not used.
+    """
+    lift = arch.lift * np.array([0.0, 0.0, 1.0])
+
+    def above(point, velocity, sign):
+        """Return the lift point above ``point`` for an end at ``velocity``, moved by sign."""
+        static = ruckig_budget_plan(robot, point, point + lift, force, payload=payload,
+                                    rate=rate, profile=RUCKIG_CONVEYOR).duration
+        return point + lift + sign * 0.5 * static * velocity
+
+    up = above(arch.pick, arch.pick_velocity, 1.0)
+    down = above(arch.place, arch.place_velocity, -1.0)
+    moves = ((arch.pick, arch.pick_velocity, up, None), (up, None, down, None),
+             (down, None, arch.place, arch.place_velocity))
+    return tuple(ruckig_budget_plan(robot, start, goal, force, payload=payload, rate=rate,
+                                    profile=RUCKIG_CONVEYOR,
+                                    start_velocity=_moving(start_velocity),
+                                    goal_velocity=_moving(goal_velocity))
+                 for start, start_velocity, goal, goal_velocity in moves)
+
+
+def _moving(velocity):
+    """Return ``velocity`` if it is not 0, else None (a rest-to-rest straight line)."""
+    return None if velocity is None or not np.any(velocity) else velocity

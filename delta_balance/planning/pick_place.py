@@ -21,7 +21,8 @@ from delta_balance.model.description import check_payload, RobotDescriptionError
 from delta_balance.model.frame_response import frame_figures, modal_response, peak_frame_reaction
 from delta_balance.planning.arch import CornerPath, make_arch
 from delta_balance.planning.com_arch import com_arch, PROFILE as COM_ARCH
-from delta_balance.planning.jerk_limited import ruckig_budget_plan
+from delta_balance.planning.jerk_limited import (ruckig_budget_plan, RUCKIG_CONVEYOR,
+                                                 ruckig_conveyor_arch)
 from delta_balance.planning.move import plan_move
 from delta_balance.planning.planner import join_plans, PROFILES
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError
@@ -87,7 +88,10 @@ ROWS = {
     'blended': _blended,
     COM_ARCH: _com_arch,
     **SHAPED_ROWS,
+    RUCKIG_CONVEYOR: ruckig_conveyor_arch,
 }
+BELT_ROWS = (COM_ARCH, RUCKIG_CONVEYOR)
+"""The rows that plan an arch with an end on a moving belt (planning/conveyor.py)."""
 CYCLE_ONLY_PROFILES = (COM_ARCH,)
 """The planner's profiles for cycle requests only: an arch through a corridor, no straight goal."""
 PLANNER_PROFILES = (*PROFILES, *CYCLE_ONLY_PROFILES)
@@ -103,6 +107,8 @@ ROW_NOTES = {
     'blended': 'one smooth platform path, toppra least time',
     'com_arch': 'CoM free in the gate corridor, the arch as one LP in 3-D, budget on the frame',
     **SHAPED_ROW_NOTES,
+    RUCKIG_CONVEYOR: 'Ruckig, jerk unbounded, onto and off the belt at its velocity, in '
+                     'segments; the frame settles as the tool rides',
 }
 
 
@@ -198,7 +204,9 @@ class Cycle:
     One period of a pick-and-place cycle planned by ``row``, starting at the pick.
 
     ``carry`` goes from the pick to the place with the object, ``back`` returns empty;
-    ``approach`` (or None) brings the robot from where it was to the pick, once.
+    ``approach`` (or None) brings the robot from where it was to the pick, once.  A pick on
+    a belt (planning/conveyor.py) is not at rest: ``wait`` and ``grip`` are the Plans of the
+    tool riding with the object while the frame settles and while the gripper closes.
     """
 
     row: str
@@ -211,6 +219,8 @@ class Cycle:
     # N, peak force on the frame over two periods from rest, as a cell repeats them from the
     # place (pick_place_timeline); None without a frame
     frame_force: float = None
+    wait: object = None
+    grip: object = None
 
     @property
     def motion_time(self):
@@ -230,7 +240,8 @@ class Cycle:
 
     @property
     def peak_shaking_force(self):
-        return max(self.carry.peak_shaking_force, self.back.peak_shaking_force)
+        return max(stage.plan.peak_shaking_force for stage in self.stages()
+                   if stage.plan is not None)
 
     def timed_plans(self, periods=1):
         """Return (start, plan) of every move of ``periods`` periods, times from the pick."""
@@ -251,10 +262,10 @@ class Cycle:
         """Return the period as Stages: dwell, carry, settle, dwell, back, settle."""
         stages, clock = [], 0.0
         # the gripper holds the object from its closing at the pick to its opening at the place
-        parts = (('dwell at pick', self.dwell, self.carry.payload, None), self.carry,
+        parts = (('dwell at pick', self.dwell, self.carry.payload, self.grip), self.carry,
                  ('settle at place', self.carry.settling.time, self.carry.payload, None),
                  ('dwell at place', self.dwell, 0.0, None), self.back,
-                 ('settle at pick', self.back.settling.time, 0.0, None))
+                 ('settle at pick', self.back.settling.time, 0.0, self.wait))
         for part in parts:
             if isinstance(part, ArchMove):
                 name = 'carry' if part is self.carry else 'back'
@@ -287,6 +298,9 @@ def plan_arch(robot, arch, payload, max_shaking_force, row='com_bangbang', rate=
     """
     if row not in ROWS:
         raise PlanningError(f'unknown cycle row {row!r}; known: {", ".join(ROWS)}')
+    if arch.moving and row not in BELT_ROWS:
+        raise PlanningError(f'the {row} row plans picks at rest only; on a belt: '
+                            f'{", ".join(BELT_ROWS)}')
     check_payload(robot, payload)
     extra = {'ringing': ringing} if row in FRAME_ROWS else {}
     plans = ROWS[row](robot, arch, payload, max_shaking_force, rate, clearance, **extra)

@@ -16,7 +16,7 @@ import math
 from delta_balance.model.description import GRAVITY
 from delta_balance.model.dynamics import peak_magnitude
 from delta_balance.planning.trajectory import make_trajectory
-from delta_balance.sim.frame import FrameMotion
+from delta_balance.sim.frame import FrameMotion, FREE_AFTER_STEPS
 from delta_balance.sim.run import SETTLE_TIME
 from delta_balance.sim.simulator import DeltaSim
 import numpy as np
@@ -83,6 +83,9 @@ def simulate_cycle(robot, cycle, rate=1000.0, frame=None, periods=1):
     """
     stages = tuple(replace(stage, start=stage.start + period * cycle.cycle_time)
                    for period in range(periods) for stage in cycle.stages())
+    first = cycle.stages()[0]
+    if first.plan is not None:  # riding with the next object on a belt: on into the tail
+        stages += (replace(first, start=first.start + periods * cycle.cycle_time),)
     trajectory = _joint_trajectory(robot, stages)
     steps = math.ceil((periods * cycle.cycle_time + ARRIVAL_TAIL) * rate - 1e-9)
     commands = trajectory.sample(np.arange(steps + 1) / rate)[0]
@@ -138,13 +141,16 @@ def _arrival(name, stages, platform, displacements, modes, rate):
     last = max(index for index, stage in enumerate(moves) if stage.name.startswith(move))
     arrival = moves[last].start + moves[last].duration
     window_end = moves[last + 1].start if last + 1 < len(moves) else len(platform) / rate
-    rows = slice(math.floor(arrival * rate), math.ceil(window_end * rate - 1e-9))
+    # a move that starts on arrival (riding with an object on a belt) waits for nothing: the
+    # residual is the frame's at the arrival's sample
+    rows = slice(math.floor(arrival * rate), math.ceil(
+        max(window_end, arrival + (FREE_AFTER_STEPS + 1.0) / rate) * rate - 1e-9))
     target = moves[last].plan.platform_positions[-1]
     offsets = 0.0 if modes is None else displacements @ np.array([mode.direction
                                                                   for mode in modes])
     away = np.linalg.norm((platform - offsets)[rows] - target, axis=1) > ARRIVAL_TOLERANCE
     steady = max(0.0, (rows.start + np.flatnonzero(away)[-1] + 1) / rate - arrival) \
-        if away.any() else 0.0
+        if away.any() and window_end - arrival >= 1.0 / rate else 0.0
     residual = None
     if modes is not None:
         start = math.floor(moves[0].start * rate)

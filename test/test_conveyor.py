@@ -1,0 +1,117 @@
+"""Picks from a moving belt: meet the object with its velocity, ride with it, carry it off."""
+
+from delta_balance import PlanningError
+from delta_balance.planning.conveyor import from_the_place, plan_conveyor_cycle
+from delta_balance.planning.pick_place import (BUDGET, FRAME_MARGIN, LIFT, OBJECT_MASS,
+                                               standard_cycle)
+import numpy as np
+import pytest
+
+SPEED = 0.3  # m/s, the belt along y
+
+
+@pytest.fixture(scope='module')
+def belt_cycle(robot):
+    return plan_conveyor_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET,
+                               (0.0, SPEED, 0.0))
+
+
+def test_the_tool_meets_rides_with_and_leaves_with_its_object(robot, belt_cycle):
+    """
+    One continuous motion, the object's from the pick on.
+
+    The way back ends at the pick at the belt's velocity; the ride goes on at it, the carry
+    leaves from where the object has got to.
+    """
+    pick, place = standard_cycle(robot)
+    velocity = np.array([0.0, SPEED, 0.0])
+    back, grip, carry = belt_cycle.back.plan, belt_cycle.grip, belt_cycle.carry.plan
+    assert belt_cycle.wait is None  # the frame is still on arrival: nothing to wait for
+    assert back.platform_positions[-1] == pytest.approx(pick, abs=1e-9)
+    meet = back.t[-1]
+    for plan, start in ((back, 0.0), (grip, meet), (carry, meet + grip.duration)):
+        object_at = pick + np.outer(start + plan.t - meet, velocity)
+        riding = (start + plan.t >= meet) & (start + plan.t <= meet + grip.duration)
+        assert plan.platform_positions[riding] == pytest.approx(object_at[riding], abs=1e-9)
+    assert grip.duration == belt_cycle.dwell
+    assert grip.payload == OBJECT_MASS and back.payload == 0.0
+    assert carry.platform_velocities[0] == pytest.approx(velocity, abs=1e-9)
+    assert carry.platform_positions[-1] == pytest.approx(place, abs=1e-9)
+    assert np.abs(carry.platform_velocities[-1]).max() < 1e-9
+
+
+def test_a_belt_at_rest_plans_the_static_cycle(robot, com_arch_cycle):
+    """Reduction: at 0 m/s the ride is a hold, and the cycle is the standard com_arch one."""
+    still = plan_conveyor_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET,
+                                (0.0, 0.0, 0.0))
+    assert still.cycle_time == pytest.approx(com_arch_cycle.cycle_time, rel=2e-3)
+    assert np.ptp(still.grip.platform_positions, axis=0).max() == 0.0
+
+
+def test_the_belt_cycle_runs_at_the_static_rate_in_budget(robot, belt_cycle, com_arch_cycle):
+    assert belt_cycle.cycles_per_minute >= 0.9 * com_arch_cycle.cycles_per_minute
+    assert belt_cycle.frame_force <= BUDGET * (1.0 + FRAME_MARGIN)
+    tolerance = robot.frame.residual_tolerance
+    assert max(belt_cycle.pick_residual, belt_cycle.place_residual) <= tolerance * (1 + 1e-3)
+
+
+def test_the_compliant_simulator_keeps_the_belt_cycles_budget_and_frame(robot, belt_cycle):
+    """
+    Newton's law on PyBullet's compliant frame, the steady belt cycle against the model's.
+
+    The measured force on the frame is the model's over the same timeline, and the residual
+    at the pick within 1.5 x tolerance.
+    """
+    from delta_balance.commands.cycle import SIM_PERIODS
+    from delta_balance.sim.pick_place import simulate_cycle
+
+    run = simulate_cycle(robot, belt_cycle, frame=robot.frame, periods=SIM_PERIODS)
+    assert run.peak_shaking_force == pytest.approx(belt_cycle.frame_force, rel=0.01)
+    assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
+    assert run.cycle_time == pytest.approx(belt_cycle.cycle_time, abs=1e-9)
+
+
+def test_the_timeline_from_the_place_holds_every_move_once_a_period(belt_cycle):
+    """From the way back: back, ride, carry back to back, then the place's settle and dwell."""
+    timeline = from_the_place(belt_cycle, 2)
+    assert [plan.profile for _, plan in timeline] == ['com_arch', 'riding', 'com_arch'] * 2
+    ends = [start + plan.duration for start, plan in timeline]
+    starts = [start for start, _ in timeline]
+    assert starts[0] == 0.0 and starts[3] == pytest.approx(belt_cycle.cycle_time, abs=1e-12)
+    assert ends[:2] == pytest.approx(starts[1:3], abs=1e-12)
+    assert starts[3] - ends[2] == pytest.approx(belt_cycle.carry.settling.time
+                                                + belt_cycle.dwell, abs=1e-12)
+
+
+@pytest.mark.parametrize('velocity, row, reason', [
+    ((0.0, 0.3, 0.1), 'com_arch', 'horizontally'),
+    ((0.0, float('inf'), 0.0), 'com_arch', 'finite'),
+    ((0.0, 0.3, 0.0), 'com_shaped', 'at rest only')])
+def test_a_belt_the_cycle_cannot_ride_is_refused(robot, velocity, row, reason):
+    with pytest.raises(PlanningError, match=reason):
+        plan_conveyor_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET, velocity,
+                            row=row)
+
+
+def test_the_ruckig_anchor_meets_the_object_and_waits_riding_for_the_frame(robot, belt_cycle):
+    """
+    Ruckig's target velocity: the set-down ends on the object at its velocity, the lift off it.
+
+    It leaves the frame ringing: the tool rides while it settles, and com_arch's frame-still
+    arches run more cycles a minute at the same budget.
+    """
+    pick, place = standard_cycle(robot)
+    velocity = np.array([0.0, SPEED, 0.0])
+    anchor = plan_conveyor_cycle(robot, pick, place, LIFT, OBJECT_MASS, BUDGET, velocity,
+                                 row='ruckig_conveyor')
+    set_down, lift = anchor.back.plans[-1], anchor.carry.plans[0]
+    assert set_down.platform_positions[-1] == pytest.approx(pick, abs=1e-9)
+    assert set_down.platform_velocities[-1] == pytest.approx(velocity, abs=1e-9)
+    assert lift.platform_positions[0] == pytest.approx(anchor.grip.platform_positions[-1],
+                                                       abs=1e-9)
+    assert lift.platform_velocities[0] == pytest.approx(velocity, abs=1e-9)
+    assert max(plan.peak_shaking_force for plan in anchor.back.plans + anchor.carry.plans) \
+        <= BUDGET * (1.0 + 1e-9)
+    assert anchor.wait.duration == pytest.approx(anchor.back.settling.time, abs=1e-3)
+    assert anchor.frame_force <= BUDGET * (1.0 + 1e-3)
+    assert belt_cycle.cycles_per_minute > anchor.cycles_per_minute
