@@ -115,3 +115,23 @@ def test_the_ruckig_anchor_meets_the_object_and_waits_riding_for_the_frame(robot
     assert anchor.wait.duration == pytest.approx(anchor.back.settling.time, abs=1e-3)
     assert anchor.frame_force <= BUDGET * (1.0 + 1e-3)
     assert belt_cycle.cycles_per_minute > anchor.cycles_per_minute
+
+
+def test_the_ei_anchor_meets_the_object_and_com_arch_leads_both_anchors(robot, belt_cycle):
+    """
+    The EI-shaped set-down ends on the object at its velocity, its command moved by the lag.
+
+    The table's order at one budget: com_arch, then the EI-shaped anchor, then Ruckig's.
+    """
+    pick, place = standard_cycle(robot)
+    velocity = np.array([0.0, SPEED, 0.0])
+    anchors = [plan_conveyor_cycle(robot, pick, place, LIFT, OBJECT_MASS, BUDGET, velocity,
+                                   row=row) for row in ('ruckig_ei_conveyor', 'ruckig_conveyor')]
+    set_down = anchors[0].back.plans[-1]
+    assert set_down.shaper is not None
+    assert set_down.platform_positions[-1] == pytest.approx(pick, abs=1e-9)
+    assert set_down.platform_velocities[-1] == pytest.approx(velocity, abs=1e-9)
+    assert anchors[0].carry.plans[0].platform_velocities[0] == pytest.approx(velocity, abs=1e-9)
+    assert anchors[0].frame_force <= BUDGET * (1.0 + FRAME_MARGIN)
+    rates = [cycle.cycles_per_minute for cycle in (belt_cycle, *anchors)]
+    assert rates == sorted(rates, reverse=True)

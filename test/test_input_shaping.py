@@ -171,3 +171,27 @@ def test_the_robustness_figure_s_numbers(robustness_curve, robot):
 def test_the_robustness_figure_is_drawn(robustness_curve, tmp_path):
     plot_robustness(robustness_curve, tmp_path / 'robustness.png')
     assert (tmp_path / 'robustness.png').stat().st_size > 10_000
+
+
+def test_a_command_onto_a_belt_rides_on_shaped_late_by_the_shapers_mean_delay():
+    """
+    Closed form: a copy goes on at the command's end velocity, so the shaped ride lags.
+
+    Shaped, x(t) = v t on [0, T] (two axes, one still) is sum A_i v (t - t_i) = v (t - delay)
+    once every copy has started, delay = sum A_i t_i, and its velocity v throughout.
+    """
+    shaper = ei_shaper(20.0, 0.02)
+    velocity, duration = np.array([0.0, 0.3, 0.0]), 0.1
+
+    def evaluate(t):
+        return np.array([np.outer(t, velocity), np.tile(velocity, (len(t), 1)),
+                         np.zeros((len(t), 3))])
+
+    t, positions, velocities, accelerations = shape_command(shaper, evaluate, duration, 1000.0)
+    delay = shaper.times @ shaper.amplitudes
+    started = t >= shaper.duration
+    assert positions[started] == pytest.approx(np.outer(t[started] - delay, velocity),
+                                               abs=1e-15)
+    assert velocities == pytest.approx(np.tile(velocity, (len(t), 1)), abs=1e-15)
+    assert not accelerations.any()
+    assert positions[0] == pytest.approx(-velocity * delay, abs=1e-15)  # it left early

@@ -153,18 +153,21 @@ def _covering_ei(low, high, uncertainty):
 
 def shape_command(shaper, evaluate, duration, rate):
     """
-    Convolve a rest-to-rest 1-D command with ``shaper``: t and the shaped (s, s', s'').
+    Convolve a command with ``shaper``: t and the shaped (s, s', s'').
 
-    ``evaluate(t)`` gives the command's (s, s', s'') at times t in [0, ``duration``] (s).
-    Each impulse's copy is the command evaluated at the grid's times less the impulse time,
-    exactly (no interpolation: the impulse times need not fall on samples); before its start
-    a copy rests at s(0), after its end at s(duration).  The grid spans duration + the
-    shaper's duration at ``rate``.
+    ``evaluate(t)`` gives the command's (s, s', s'') at times t in [0, ``duration``] (s), each
+    (N,) or (N, axes).  Each impulse's copy is the command evaluated at the grid's times less
+    the impulse time, exactly (no interpolation: the impulse times need not fall on
+    samples); before its start a copy goes on at s'(0) from s(0), after its end at
+    s'(duration) from s(duration): at rest for a rest-to-rest command, riding for one that
+    meets or leaves a belt.  The grid spans duration + the shaper's duration at ``rate``.
     """
     t = sample_times(duration + shaper.duration, rate)
     local = t[None, :] - shaper.times[:, None]
-    values = np.asarray(evaluate(np.clip(local, 0.0, duration).ravel())).reshape(
-        3, *local.shape)
-    moving = (local >= 0.0) & (local <= duration)
-    values[1:] *= moving
-    return (t, *np.einsum('kin,i->kn', values, shaper.amplitudes))
+    clipped = np.clip(local, 0.0, duration)
+    raw = np.asarray(evaluate(clipped.ravel()))
+    values = raw.reshape(3, *local.shape, *raw.shape[2:])
+    beyond = (local - clipped).reshape(*local.shape, *(1,) * (raw.ndim - 2))
+    values[0] += values[1] * beyond
+    values[2] *= beyond == 0.0
+    return (t, *np.einsum('kin...,i->kn...', values, shaper.amplitudes))

@@ -59,6 +59,16 @@ def ruckig_state_plan(robot, start, start_velocity, goal, goal_velocity, max_acc
     Ruckig times each axis under the same limits (m/s^2, m/s^3), the axes in step: a move
     onto a moving target (a belt's object) or off it.  The path is Ruckig's, not a line.
     """
+    trajectory = ruckig_state_trajectory(start, start_velocity, goal, goal_velocity,
+                                         max_acceleration, max_jerk)
+    t = sample_times(trajectory.duration, rate)
+    return plan_platform_path(robot, t, *state_samples(trajectory, t), payload, profile,
+                              check=check)
+
+
+def ruckig_state_trajectory(start, start_velocity, goal, goal_velocity, max_acceleration,
+                            max_jerk=math.inf):
+    """Return Ruckig's 3-axis trajectory between the two states (m, m/s) under the limits."""
     generator = InputParameter(3)
     generator.current_position, generator.current_velocity = list(start), list(start_velocity)
     generator.target_position, generator.target_velocity = list(goal), list(goal_velocity)
@@ -71,11 +81,26 @@ def ruckig_state_plan(robot, start, start_velocity, goal, goal_velocity, max_acc
                             f'at {np.round(start_velocity, 6).tolist()} m/s to '
                             f'{np.round(goal, 6).tolist()} m at '
                             f'{np.round(goal_velocity, 6).tolist()} m/s: {result}')
-    t = sample_times(trajectory.duration, rate)
-    positions, velocities, accelerations = np.array([trajectory.at_time(time) for time in t]
-                                                    ).transpose(1, 0, 2)
-    return plan_platform_path(robot, t, positions, velocities, accelerations, payload, profile,
-                              check=check)
+    return trajectory
+
+
+def timed_state_trajectory(start, start_velocity, goal, goal_velocity, duration):
+    """Return the state move of :func:`ruckig_state_trajectory` whose limit makes it last so."""
+    def excess(acceleration):
+        return ruckig_state_trajectory(start, start_velocity, goal, goal_velocity,
+                                       acceleration).duration - duration
+
+    low, high = ACCELERATION_RANGE
+    if excess(high) > 0.0 or excess(low) < 0.0:
+        raise PlanningError(f'no state move lasts {duration:g} s with an acceleration limit in '
+                            f'{ACCELERATION_RANGE} m/s^2')
+    return ruckig_state_trajectory(start, start_velocity, goal, goal_velocity,
+                                   brentq(excess, low, high, rtol=SEARCH_TOLERANCE))
+
+
+def state_samples(trajectory, t):
+    """Return the positions, velocities and accelerations of a 3-axis trajectory at t, (N, 3)."""
+    return np.array([trajectory.at_time(time) for time in t]).transpose(1, 0, 2)
 
 
 def ruckig_samples(trajectory, t):
@@ -148,41 +173,3 @@ def _passing_root(excess, low, high):
     while excess(root) > 0.0:
         root *= 1.0 - 10.0 * SEARCH_TOLERANCE
     return root
-
-
-RUCKIG_CONVEYOR = 'ruckig_conveyor'
-
-
-def ruckig_conveyor_arch(robot, arch, payload, force, rate, clearance):
-    """
-    Plan an arch (planning.arch.Arch) with its ends on belts by Ruckig: three segments.
-
-    Each segment's acceleration limit is searched to the budget; the lift off a moving
-    object and the set-down onto one are timed from and to the belt's velocity (Ruckig's
-    target velocity).  Off a moving pick the lift ends at rest above where its object is by
-    then (half the static lift's time on: the belt's velocity falls to 0 about evenly); onto
-    a moving place the set-down starts at rest above where its object is then.
-    ``clearance`` is not used.
-    """
-    lift = arch.lift * np.array([0.0, 0.0, 1.0])
-
-    def above(point, velocity, sign):
-        """Return the lift point above ``point`` for an end at ``velocity``, moved by sign."""
-        static = ruckig_budget_plan(robot, point, point + lift, force, payload=payload,
-                                    rate=rate, profile=RUCKIG_CONVEYOR).duration
-        return point + lift + sign * 0.5 * static * velocity
-
-    up = above(arch.pick, arch.pick_velocity, 1.0)
-    down = above(arch.place, arch.place_velocity, -1.0)
-    moves = ((arch.pick, arch.pick_velocity, up, None), (up, None, down, None),
-             (down, None, arch.place, arch.place_velocity))
-    return tuple(ruckig_budget_plan(robot, start, goal, force, payload=payload, rate=rate,
-                                    profile=RUCKIG_CONVEYOR,
-                                    start_velocity=_moving(start_velocity),
-                                    goal_velocity=_moving(goal_velocity))
-                 for start, start_velocity, goal, goal_velocity in moves)
-
-
-def _moving(velocity):
-    """Return ``velocity`` if it is not 0, else None (a rest-to-rest straight line)."""
-    return None if velocity is None or not np.any(velocity) else velocity

@@ -21,13 +21,13 @@ from delta_balance.model.description import check_payload, RobotDescriptionError
 from delta_balance.model.frame_response import frame_figures, modal_response, peak_frame_reaction
 from delta_balance.planning.arch import CornerPath, make_arch
 from delta_balance.planning.com_arch import com_arch, PROFILE as COM_ARCH
-from delta_balance.planning.jerk_limited import (ruckig_budget_plan, RUCKIG_CONVEYOR,
-                                                 ruckig_conveyor_arch)
+from delta_balance.planning.jerk_limited import ruckig_budget_plan
 from delta_balance.planning.move import plan_move
 from delta_balance.planning.planner import join_plans, PROFILES
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError
 from delta_balance.planning.shaped_arch import FRAME_MARGIN, MAX_TIGHTENINGS, shaped_arch
-from delta_balance.planning.shaped_rows import SHAPED_ROW_NOTES, SHAPED_ROWS
+from delta_balance.planning.shaped_rows import (CONVEYOR_ROW_NOTES, CONVEYOR_ROWS,
+                                                SHAPED_ROW_NOTES, SHAPED_ROWS)
 from delta_balance.planning.topp import time_optimal_plan
 import numpy as np
 from scipy.optimize import brentq
@@ -88,9 +88,9 @@ ROWS = {
     'blended': _blended,
     COM_ARCH: _com_arch,
     **SHAPED_ROWS,
-    RUCKIG_CONVEYOR: ruckig_conveyor_arch,
+    **CONVEYOR_ROWS,
 }
-BELT_ROWS = (COM_ARCH, RUCKIG_CONVEYOR)
+BELT_ROWS = (COM_ARCH, *CONVEYOR_ROWS)
 """The rows that plan an arch with an end on a moving belt (planning/conveyor.py)."""
 CYCLE_ONLY_PROFILES = (COM_ARCH,)
 """The planner's profiles for cycle requests only: an arch through a corridor, no straight goal."""
@@ -107,8 +107,7 @@ ROW_NOTES = {
     'blended': 'one smooth platform path, toppra least time',
     'com_arch': 'CoM free in the gate corridor, the arch as one LP in 3-D, budget on the frame',
     **SHAPED_ROW_NOTES,
-    RUCKIG_CONVEYOR: 'Ruckig, jerk unbounded, onto and off the belt at its velocity, in '
-                     'segments; the frame settles as the tool rides',
+    **CONVEYOR_ROW_NOTES,
 }
 
 

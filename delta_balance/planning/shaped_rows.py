@@ -24,7 +24,8 @@ from delta_balance.planning.arch import CornerPath
 from delta_balance.planning.budget import searched_duration
 from delta_balance.planning.input_shaping import frame_shaper, shape_command, Shaper
 from delta_balance.planning.jerk_limited import (ruckig_budget_plan, ruckig_samples,
-                                                 ruckig_trajectory)
+                                                 ruckig_trajectory, state_samples,
+                                                 timed_state_trajectory)
 from delta_balance.planning.move import plan_move
 from delta_balance.planning.planner import Plan, plan_platform_path
 from delta_balance.planning.sampling import sample_times
@@ -62,16 +63,18 @@ def excited_modes(frame, plan):
 
 
 def shaped_plan(robot, command, unshaped, kind, payload, rate, profile,
-                max_shaking_force=None):
+                max_shaking_force=None, modes=None):
     """
     Shape ``unshaped`` (the command's Plan) against the modes it excites: a ShapedPlan.
 
     With ``max_shaking_force`` (N) the command's duration is searched so that the shaped
     plan peaks at it; without, the command keeps the unshaped duration and the shaper's is
-    added.  Without a frame, or no mode excited, the unshaped plan itself.
+    added.  ``modes`` (default: those it excites) are the modes shaped against.  Without a
+    frame, or no mode excited, the unshaped plan itself.
     """
     frame = robot.frame
-    modes = () if frame is None else excited_modes(frame, unshaped)
+    if modes is None:
+        modes = () if frame is None else excited_modes(frame, unshaped)
     if not modes:
         return _shaped(unshaped, profile, (), None)
     shaper = frame_shaper(frame, kind, modes)
@@ -120,6 +123,49 @@ def shaped_line_plan(robot, start, goal, law, kind, max_shaking_force, payload=0
                              rate=rate, max_shaking_force=max_shaking_force)
     return shaped_plan(robot, line_command(start, goal, law), unshaped, kind, payload, rate,
                        profile, max_shaking_force)
+
+
+def state_command(start, start_velocity, goal, goal_velocity):
+    """Return the Command of Ruckig's move between two states (m, m/s), timed to any duration."""
+    def at(duration):
+        trajectory = timed_state_trajectory(start, start_velocity, goal, goal_velocity, duration)
+        return lambda t: state_samples(trajectory, t)
+
+    def place(positions, velocities, accelerations):
+        return positions, velocities, accelerations
+    return Command(at, place)
+
+
+def shaped_state_plan(robot, start, start_velocity, goal, goal_velocity, kind,
+                      max_shaking_force, payload=0.0, rate=1000.0, profile=None):
+    """
+    Plan Ruckig's move between two states shaped by ``kind`` at a budget: onto or off a belt.
+
+    The shaped command reaches a moving goal late, by the shaper's mean delay, and leaves a
+    moving start early: the command is moved along the belts by as much (shape_command), so
+    that the shaped move starts and ends at the given states.
+    """
+    profile = profile or f'ruckig_{kind}'
+    rest = np.zeros(3)
+    start_velocity = rest if start_velocity is None else start_velocity
+    goal_velocity = rest if goal_velocity is None else goal_velocity
+
+    def unshaped_from(first, last):
+        return ruckig_budget_plan(robot, first, last, max_shaking_force, payload=payload,
+                                  rate=rate, profile=profile, start_velocity=start_velocity,
+                                  goal_velocity=goal_velocity)
+
+    unshaped = unshaped_from(start, goal)
+    frame = robot.frame
+    modes = () if frame is None else excited_modes(frame, unshaped)
+    if not modes:
+        return _shaped(unshaped, profile, (), None)
+    shaper = frame_shaper(frame, kind, modes)
+    lag = float(shaper.times @ shaper.amplitudes)
+    first, last = start + lag * start_velocity, goal - (shaper.duration - lag) * goal_velocity
+    return shaped_plan(robot, state_command(first, start_velocity, last, goal_velocity),
+                       unshaped_from(first, last), kind, payload, rate, profile,
+                       max_shaking_force, modes)
 
 
 def line_plan(robot, start, goal, duration, law, payload=0.0, rate=1000.0):
@@ -201,6 +247,60 @@ def _blended_row(kind):
     return plan_arch
 
 
+def _conveyor_row(kind):
+    """
+    Return the Ruckig row (``kind`` None) or shaped row that plans arches with belt ends.
+
+    Three segments, each at the budget.  The lift off a moving pick and the set-down onto a
+    moving place are timed from and to the belt's velocity (Ruckig's target velocity); off a
+    moving pick the lift ends at rest above where its object is by then (half the static
+    lift's time on: the belt's velocity falls to 0 about evenly), onto a moving place the
+    set-down starts at rest above where its object is then.
+    """
+    profile = 'ruckig_conveyor' if kind is None else f'ruckig_{kind}_conveyor'
+
+    def plan_segment(robot, start, start_velocity, goal, goal_velocity, payload, force, rate):
+        if kind is not None and (start_velocity is not None or goal_velocity is not None):
+            return shaped_state_plan(robot, start, start_velocity, goal, goal_velocity, kind,
+                                     force, payload, rate, profile)
+        if kind is not None:
+            return shaped_line_plan(robot, start, goal, 'ruckig', kind, force, payload, rate,
+                                    profile)
+        return ruckig_budget_plan(robot, start, goal, force, payload=payload, rate=rate,
+                                  profile=profile, start_velocity=start_velocity,
+                                  goal_velocity=goal_velocity)
+
+    def plan_arch(robot, arch, payload, force, rate, clearance):
+        lift = arch.lift * np.array([0.0, 0.0, 1.0])
+
+        def above(point, velocity, sign):
+            static = ruckig_budget_plan(robot, point, point + lift, force, payload=payload,
+                                        rate=rate, profile=profile).duration
+            return point + lift + sign * 0.5 * static * velocity
+
+        up = above(arch.pick, arch.pick_velocity, 1.0)
+        down = above(arch.place, arch.place_velocity, -1.0)
+        moves = ((arch.pick, arch.pick_velocity, up, None), (up, None, down, None),
+                 (down, None, arch.place, arch.place_velocity))
+        return tuple(plan_segment(robot, start, _moving(start_velocity), goal,
+                                  _moving(goal_velocity), payload, force, rate)
+                     for start, start_velocity, goal, goal_velocity in moves)
+    return plan_arch
+
+
+def _moving(velocity):
+    """Return ``velocity`` if it is not 0, else None (a rest-to-rest straight line)."""
+    return None if velocity is None or not np.any(velocity) else velocity
+
+
+# The rows that plan arches with an end on a belt (planning/conveyor.py), and their notes.
+CONVEYOR_ROWS = {'ruckig_conveyor': _conveyor_row(None), 'ruckig_ei_conveyor': _conveyor_row('ei')}
+CONVEYOR_ROW_NOTES = {
+    'ruckig_conveyor': 'Ruckig, jerk unbounded, onto and off the belt at its velocity, in '
+                       'segments; the frame settles as the tool rides',
+    'ruckig_ei_conveyor': 'as ruckig_conveyor, each segment EI-shaped against the modes it '
+                          'excites',
+}
 # The shaped rows of the cycle table, and their notes (registered in cycle.ROWS).
 SHAPED_ROWS = {
     'ruckig_zv': _line_row('ruckig', 'zv'),
