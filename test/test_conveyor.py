@@ -1,5 +1,7 @@
 """Picks from a moving belt: meet the object with its velocity, ride with it, carry it off."""
 
+import json
+
 from delta_balance import PlanningError
 from delta_balance.planning.conveyor import from_the_place, plan_conveyor_cycle
 from delta_balance.planning.pick_place import (BUDGET, FRAME_MARGIN, LIFT, OBJECT_MASS,
@@ -59,8 +61,9 @@ def test_the_compliant_simulator_keeps_the_belt_cycles_budget_and_frame(robot, b
     """
     Newton's law on PyBullet's compliant frame, the steady belt cycle against the model's.
 
-    The measured force on the frame is the model's over the same timeline, and the residual
-    at the pick within 1.5 x tolerance.
+    The measured force on the frame is the model's over the same timeline, the residual at
+    the pick within 1.5 x tolerance; the tool is on its object, at its velocity, as the
+    gripper closes.
     """
     from delta_balance.commands.cycle import SIM_PERIODS
     from delta_balance.sim.pick_place import simulate_cycle
@@ -69,6 +72,8 @@ def test_the_compliant_simulator_keeps_the_belt_cycles_budget_and_frame(robot, b
     assert run.peak_shaking_force == pytest.approx(belt_cycle.frame_force, rel=0.01)
     assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
     assert run.cycle_time == pytest.approx(belt_cycle.cycle_time, abs=1e-9)
+    position_error, velocity_error = run.pick_errors
+    assert position_error <= 1e-3 and velocity_error <= 5e-3  # m, m/s: the issue's goals
 
 
 def test_the_timeline_from_the_place_holds_every_move_once_a_period(belt_cycle):
@@ -135,3 +140,22 @@ def test_the_ei_anchor_meets_the_object_and_com_arch_leads_both_anchors(robot, b
     assert anchors[0].frame_force <= BUDGET * (1.0 + FRAME_MARGIN)
     rates = [cycle.cycles_per_minute for cycle in (belt_cycle, *anchors)]
     assert rates == sorted(rates, reverse=True)
+
+
+def test_the_cycle_command_on_a_belt_times_and_runs_its_rows(capsys):
+    """delta-balance cycle --conveyor-speed V --sim --json: the belt rows, measured too."""
+    from delta_balance.cli import main
+
+    assert main(['cycle', '--conveyor-speed', '0.1', '--profiles',
+                 'com_arch,ruckig_conveyor', '--sim', '--json']) in (0, None)
+    table = json.loads(capsys.readouterr().out)
+    assert [row['profile'] for row in table] == ['com_arch', 'ruckig_conveyor']
+    for row in table:
+        assert row['belt_speed'] == 0.1
+        assert row['sim_pick_position_error'] <= 1e-3
+        assert row['sim_peak_shaking_force'] <= BUDGET * 1.01
+    assert table[0]['cycles_per_minute'] > table[1]['cycles_per_minute']
+    with pytest.raises(SystemExit) as refused:
+        main(['cycle', '--conveyor-speed', '0.1', '--profiles', 'blended'])
+    assert refused.value.code == 2
+    assert 'at rest only' in capsys.readouterr().err

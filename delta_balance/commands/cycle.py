@@ -37,6 +37,9 @@ COLUMNS = (('profile', 'profile', 19, ''), ('motion s', 'motion_time', 8, '.4f')
 SIM_COLUMNS = (('sim cycle s', 'sim_cycle_time', 11, '.4f'),
                ('sim F N', 'sim_peak_shaking_force', 8, '.1f'),
                ('sim res. m', 'sim_worst_residual', 10, '.2e'))
+# on a belt: the tool's errors from its object as the gripper closes, in the simulator
+BELT_SIM_COLUMNS = (('pick err. m', 'sim_pick_position_error', 11, '.2e'),
+                    ('pick err. m/s', 'sim_pick_velocity_error', 13, '.2e'))
 
 
 def add_arguments(parser):
@@ -85,6 +88,9 @@ def run(args):
             cycles.append(plan_cycle(robot, pick, place, args.lift, args.object_mass,
                                      args.max_shaking_force, **options))
     table = [{**cycle.summary(), 'shaped_modes': shaped_modes(cycle)} for cycle in cycles]
+    if belt:
+        for row in table:
+            row['belt_speed'] = args.conveyor_speed
     if args.sim:
         from delta_balance.sim.pick_place import simulate_cycle
 
@@ -96,6 +102,9 @@ def run(args):
             row.update(sim_cycle_time=measured.cycle_time,
                        sim_peak_shaking_force=measured.peak_shaking_force,
                        sim_worst_residual=measured.worst_residual)
+            if measured.pick_errors is not None:
+                row.update(zip(('sim_pick_position_error', 'sim_pick_velocity_error'),
+                               measured.pick_errors))
     if args.json:
         print(json.dumps(table))
         return
@@ -104,7 +113,7 @@ def run(args):
           f'object, budget {args.max_shaking_force:g} N, dwell {args.dwell:g} s'
           + (f', the pick on a belt at {args.conveyor_speed:g} m/s along y' if belt else '')
           + ('' if getattr(robot, 'frame', None) is not None else ', no frame (no settling)'))
-    columns = COLUMNS + (SIM_COLUMNS if args.sim else ())
+    columns = COLUMNS + (SIM_COLUMNS + (BELT_SIM_COLUMNS if belt else ()) if args.sim else ())
     print('  ' + ' '.join(f'{title:{"<" if not style else ">"}{width}s}'
                           for title, _, width, style in columns))
     for row in table:

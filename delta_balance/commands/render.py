@@ -5,14 +5,18 @@ Plans the move (by default the paper's, balanced profile) and writes one PNG of 
 rendered by PyBullet's TinyRenderer (no display needed), the plan's CoM path in red and the
 platform's path dashed in blue.  With --animate FILE it writes a GIF instead: the robot as
 the simulator moves it, the planned CoM path and the measured shaking force as an arrow at
-the base centre, with one camera for every profile of a move.
+the base centre, with one camera for every profile of a move.  With --conveyor-speed V the
+GIF is of the standard cycle by com_arch with its pick on a belt along y
+(planning/conveyor.py): one simulated period, the belt and its objects drawn.
 """
 
 from delta_balance.cli import point, positive_float
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import load_robot
+from delta_balance.planning.conveyor import plan_conveyor_cycle
 from delta_balance.planning.move import plan_move
 from delta_balance.planning.paper import BALANCED, PAPER_MOVE
+from delta_balance.planning.pick_place import BUDGET, LIFT, OBJECT_MASS, standard_cycle
 from delta_balance.planning.planner import PROFILES
 
 
@@ -35,12 +39,15 @@ def add_arguments(parser):
                         help='frames of the GIF (default 48, delta_balance.sim.animation)')
     parser.add_argument('--size', type=int, default=480, metavar='PIXELS',
                         help='side of each of the three views, or of the GIF (default 480)')
+    parser.add_argument('--conveyor-speed', type=positive_float, metavar='M/S',
+                        help='with --animate: a period of the standard com_arch cycle, its '
+                             'pick on a belt along y at this speed, m/s')
     parser.add_argument('--robot', metavar='FILE', help='robot description YAML '
                         '(default: the built-in paper robot)')
 
 
 def run(args):
-    from delta_balance.sim.animation import animate_move, FRAMES
+    from delta_balance.sim.animation import animate_belt_cycle, animate_move, FRAMES
     from delta_balance.sim.render import render_move
 
     if not 16 <= args.size <= 4096:
@@ -49,6 +56,15 @@ def run(args):
     if not 2 <= frames <= 1000:
         raise DeltaBalanceError(f'--frames {frames} must be between 2 and 1000')
     robot = load_robot(args.robot)
+    if args.conveyor_speed is not None:
+        if not args.animate:
+            raise DeltaBalanceError('--conveyor-speed draws a GIF: give --animate GIF')
+        cycle = plan_conveyor_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET,
+                                    (0.0, args.conveyor_speed, 0.0))
+        animate_belt_cycle(robot, cycle, args.animate, frames=frames, size=args.size)
+        print(f'{args.animate}: com_arch, the pick on a belt at {args.conveyor_speed:g} m/s, '
+              f'{cycle.cycles_per_minute:.1f} cycles/min')
+        return
     plan = plan_move(robot, args.start, args.goal, args.duration, payload=args.payload,
                      profile=args.profile)
     if args.animate:

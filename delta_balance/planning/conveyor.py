@@ -25,12 +25,16 @@ from delta_balance.planning.sampling import as_positive, PlanningError, sample_t
 import numpy as np
 
 
+RIDING = 'riding'
+"""The profile of the Plans of the tool riding with an object on a belt."""
+
+
 def riding_plan(robot, start, velocity, duration, payload, rate=1000.0):
     """Return the Plan of the platform riding from ``start`` at ``velocity`` for ``duration`` s."""
     t = sample_times(duration, rate)
     return plan_platform_path(robot, t, start + np.outer(t, velocity),
                               np.tile(velocity, (len(t), 1)), np.zeros((len(t), 3)), payload,
-                              'riding')
+                              RIDING)
 
 
 def plan_conveyor_cycle(robot, pick, place, lift, object_mass, max_shaking_force, velocity,

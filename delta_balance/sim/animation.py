@@ -5,12 +5,17 @@ The plan is run on the PyBullet robot (:func:`delta_balance.sim.simulate`); each
 :func:`delta_balance.sim.scene.robot_scene` at one servo step with matplotlib's 3-D axes,
 its arrow the shaking force measured at that step.  Frames are evenly spaced over the move
 and the rest after it.  The camera and the axes depend only on the robot and the move's
-ends, so that the GIFs of two profiles of one move compare frame by frame.
+ends, so that the GIFs of two profiles of one move compare frame by frame.  A cycle with its
+pick on a belt (:func:`animate_belt_cycle`) is drawn from the simulated period, the belt and
+its objects with it.
 """
 
+from delta_balance.model.kinematics import forward_kinematics
 from delta_balance.model.mass_model import PointMasses
+from delta_balance.sim.pick_place import simulate_cycle
 from delta_balance.sim.run import simulate
-from delta_balance.sim.scene import ARROW, DISC, FORCE_SCALE, LINES, robot_scene, SPHERE, TEXT
+from delta_balance.sim.scene import (ARROW, DISC, FORCE_SCALE, LINES, Part, robot_scene, SPHERE,
+                                     TEXT)
 import numpy as np
 
 FRAMES = 48
@@ -21,28 +26,81 @@ POINTS_PER_METRE = 100.0  # line width and marker size, points, per metre of a p
 CIRCLE = np.linspace(0.0, 2.0 * np.pi, 65)
 MARGIN = 0.1  # m around the robot at both ends of the move
 ZOOM = 1.15  # of matplotlib's 3-D box, which leaves room for its (hidden) axes
+BELT_LENGTH = 0.5  # m of belt drawn, centred on the pick
+BELT_COLOUR, OBJECT_COLOUR = (0.3, 0.3, 0.3, 1.0), (0.1, 0.6, 0.2, 1.0)
 
 
 def animate_move(robot, plan, path, frames=FRAMES, size=480, frame_rate=FRAME_RATE):
     """Write a GIF of ``frames`` frames, ``size`` pixels square, of ``plan`` on ``robot``."""
-    from matplotlib.animation import PillowWriter  # matplotlib is slow to import
-    from matplotlib.figure import Figure
-
     result = simulate(robot, plan)
     masses = PointMasses.of(robot, plan.payload)
     rows = np.round(np.linspace(0, len(result.t) - 1, frames)).astype(int)
+    scenes = ((robot_scene(robot, result.joint_positions[row], masses, plan.com_positions,
+                           result.shaking_force[row]),
+               f'{plan.profile}, {plan.payload:g} kg: t = {1e3 * result.t[row]:5.1f} ms (move: '
+               f'{1e3 * plan.duration:.1f} ms)') for row in rows)
+    _write_gif(robot, plan.joint_positions[[0, -1]], masses, scenes, path, size, frame_rate)
+
+
+def animate_belt_cycle(robot, cycle, path, frames=FRAMES, size=480, frame_rate=FRAME_RATE):
+    """
+    Write a GIF of one simulated period of ``cycle``, its pick on a belt (planning/conveyor.py).
+
+    From the gripper closing on an object riding the belt: the carry, the set-down at the
+    place, the way back onto the next object, which the belt brings in meanwhile.  The
+    robot on its compliant frame, if it has one (the base frame is drawn still), in its
+    second period: the first starts riding from rest.
+    """
+    run = simulate_cycle(robot, cycle, frame=robot.frame, periods=2)
+    stages = cycle.stages()
+    com_path = np.vstack([stage.plan.com_positions for stage in stages if stage.plan is not None])
+    grip = stages[0].plan
+    velocity = grip.platform_velocities[0]
+    release = next(stage.start for stage in stages if stage.name == 'dwell at place') + \
+        cycle.dwell
+    masses = PointMasses.of(robot, cycle.carry.payload)
+    rows = np.round(np.linspace(0, len(run.t) - 1, frames)).astype(int)
+    tool = forward_kinematics(robot, run.joint_positions)
+    pick = grip.platform_positions[0]
+    belt = pick + np.outer([-0.5, 0.5], BELT_LENGTH * velocity / np.linalg.norm(velocity))
+
+    def scene(row):
+        t = run.t[row]
+        parts = robot_scene(robot, run.joint_positions[row], masses, com_path,
+                            run.shaking_force[row])
+        carried = tool[min(row, round(release / (run.t[1] - run.t[0])))]  # then at the place
+        coming = pick + (t - cycle.cycle_time) * velocity  # the next object, on the belt
+        return parts + [Part('belt', LINES, belt, (0.02, 0.0, 0.0), BELT_COLOUR),
+                        Part('objects', SPHERE, np.array([carried, coming]), (0.05, 0.0, 0.0),
+                             OBJECT_COLOUR)]
+
+    scenes = ((scene(row), f'{cycle.row} on a belt at {np.linalg.norm(velocity):g} m/s: t = '
+               f'{1e3 * run.t[row]:5.0f} ms (cycle {1e3 * cycle.cycle_time:.0f} ms)')
+              for row in rows)
+    _write_gif(robot, np.array([grip.joint_positions[0], cycle.carry.plan.joint_positions[-1]]),
+               masses, scenes, path, size, frame_rate, belt)
+
+
+def _write_gif(robot, ends, masses, scenes, path, size, frame_rate, extra=np.zeros((0, 3))):
+    """
+    Write the ``scenes`` ((parts, title) each) as a GIF.
+
+    The camera frames the robot at the joint positions ``ends`` (2, 3) and the ``extra``
+    points (K, 3).
+    """
+    from matplotlib.animation import PillowWriter  # matplotlib is slow to import
+    from matplotlib.figure import Figure
+
     dpi = size / FIGURE_SIZE  # the drawing scales with the size, text and lines too
     figure = Figure(figsize=(FIGURE_SIZE, FIGURE_SIZE), dpi=dpi)
     axes = figure.add_axes((0.0, 0.0, 1.0, 0.9), projection='3d')
-    _set_camera(axes, robot, plan, masses)
+    _set_camera(axes, robot, ends, masses, extra)
     title = figure.text(0.5, 0.95, '', ha='center', va='center', fontsize='medium')
     label = figure.text(0.5, 0.03, '', ha='center', fontsize='small')
     artists = {}
     writer = PillowWriter(fps=frame_rate)
     with writer.saving(figure, str(path), dpi=dpi):
-        for row in rows:
-            parts = robot_scene(robot, result.joint_positions[row], masses, plan.com_positions,
-                                result.shaking_force[row])
+        for parts, text in scenes:
             for part in parts:
                 if part.shape == TEXT:
                     label.set_text(part.text)
@@ -51,8 +109,7 @@ def animate_move(robot, plan, path, frames=FRAMES, size=480, frame_rate=FRAME_RA
             if not figure.legends:
                 figure.legend(loc='lower left', bbox_to_anchor=(0.0, 0.06), fontsize='small',
                               frameon=False)
-            title.set_text(f'{plan.profile}, {plan.payload:g} kg: t = '
-                           f'{1e3 * result.t[row]:5.1f} ms (move: {1e3 * plan.duration:.1f} ms)')
+            title.set_text(text)
             writer.grab_frame()
 
 
@@ -100,18 +157,18 @@ def _arrow_head(tail, tip, scale):
 
 
 def _legend(part):
-    return {'com_path': 'planned CoM path', 'com': 'CoM',
+    return {'com_path': 'planned CoM path', 'com': 'CoM', 'objects': 'objects', 'belt': 'belt',
             'shaking_force': f'shaking force, 1 m per {1e-3 / FORCE_SCALE:g} kN'}.get(
                 part.name, f'_{part.name}')
 
 
-def _set_camera(axes, robot, plan, masses):
-    """Fix the view, and one scale on the axes around the robot at the move's two ends."""
-    ends = np.concatenate([part.points for alpha in plan.joint_positions[[0, -1]]
+def _set_camera(axes, robot, joint_ends, masses, extra):
+    """Fix the view, and one scale on the axes around the robot at two ends and ``extra``."""
+    ends = np.concatenate([part.points for alpha in joint_ends
                            for part in robot_scene(robot, alpha, masses)
                            if part.shape != DISC])
-    ends = np.vstack([ends, robot.base_radius * np.c_[np.cos(CIRCLE), np.sin(CIRCLE),
-                                                      0.0 * CIRCLE]])
+    ends = np.vstack([ends, extra, robot.base_radius * np.c_[np.cos(CIRCLE), np.sin(CIRCLE),
+                                                             0.0 * CIRCLE]])
     low, high = ends.min(axis=0) - MARGIN, ends.max(axis=0) + MARGIN
     for setter, limits in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), zip(low, high)):
         setter(*limits)

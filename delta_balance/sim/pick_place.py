@@ -15,6 +15,7 @@ import math
 
 from delta_balance.model.description import GRAVITY
 from delta_balance.model.dynamics import peak_magnitude
+from delta_balance.planning.conveyor import RIDING
 from delta_balance.planning.trajectory import make_trajectory
 from delta_balance.sim.frame import FrameMotion, FREE_AFTER_STEPS
 from delta_balance.sim.run import SETTLE_TIME
@@ -46,7 +47,9 @@ class CycleRun:
     """
     A simulated cycle period, one row per servo step at times ``t`` (s from the pick).
 
-    ``shaking_force`` (N, 3), N; ``payloads`` (N,), kg, what the platform carried.
+    ``shaking_force`` (N, 3), N; ``payloads`` (N,), kg, what the platform carried.  On a
+    belt, ``pick_errors`` are the tool's from its object as the gripper closes: position
+    (m) and velocity (m/s); None at rest.  ``joint_positions`` (N, 3), rad, for pictures.
     """
 
     cycle: object
@@ -54,6 +57,8 @@ class CycleRun:
     shaking_force: np.ndarray
     payloads: np.ndarray
     arrivals: tuple
+    pick_errors: tuple = None
+    joint_positions: np.ndarray = None
 
     @property
     def peak_shaking_force(self):
@@ -93,7 +98,7 @@ def simulate_cycle(robot, cycle, rate=1000.0, frame=None, periods=1):
     loads = {}
     for stage in stages:  # the payload changes at the start of a stage, at rest
         loads[round(stage.start * rate)] = stage.payload  # of empty stages, the last one
-    forces, platform, displacements, payloads = [], [], [], []
+    forces, platform, displacements, payloads, joints = [], [], [], [], []
     with DeltaSim(robot, payload=stages[0].payload, rate=rate, frame=frame) as sim:
         sim.reset(commands[0])
         for _ in range(max(1, round(SETTLE_TIME * rate))):
@@ -105,6 +110,7 @@ def simulate_cycle(robot, cycle, rate=1000.0, frame=None, periods=1):
             forces.append(state.base_force - sim.link_masses.sum() * GRAVITY)
             payloads.append(sim.payload)
             platform.append(state.platform_position)
+            joints.append(state.joint_positions)
             displacements.append(state.frame_displacement)
         modes = None if sim.frame is None else sim.frame.modes
     last = round((periods - 1) * cycle.cycle_time * rate)
@@ -113,7 +119,11 @@ def simulate_cycle(robot, cycle, rate=1000.0, frame=None, periods=1):
                               rate)
                      for name in ('place', 'pick'))
     arrivals = tuple(replace(arrival, time=arrival.time - last / rate) for arrival in arrivals)
-    return CycleRun(cycle, t, np.array(forces)[last:], np.array(payloads)[last:], arrivals)
+    offsets = 0.0 if modes is None else np.array(displacements) @ np.array(
+        [mode.direction for mode in modes])
+    return CycleRun(cycle, t, np.array(forces)[last:], np.array(payloads)[last:], arrivals,
+                    _pick_errors(stages, np.array(platform) - offsets, rate),
+                    np.array(joints)[last:])
 
 
 def _joint_trajectory(robot, stages):
@@ -158,3 +168,21 @@ def _arrival(name, stages, platform, displacements, modes, rate):
                                displacements[start:rows.stop],
                                platform[start:rows.stop]).residual_amplitude
     return Arrival(name, float(arrival), float(steady), residual)
+
+
+def _pick_errors(stages, tool, rate):
+    """
+    Return the tool's (N, 3) errors from its object as the gripper closes on a belt, or None.
+
+    How far it is from the object (m) and how fast it moves from it (m/s) at the last
+    ride's start, where the ride has the object.  None for a pick at rest.
+    """
+    grips = [stage for stage in stages if stage.name == 'dwell at pick'
+             and stage.plan is not None and stage.plan.profile == RIDING]
+    if not grips:
+        return None
+    row = round(grips[-1].start * rate)
+    plan = grips[-1].plan
+    return (float(np.linalg.norm(tool[row] - plan.platform_positions[0])),
+            float(np.linalg.norm((tool[row + 1] - tool[row - 1]) * rate / 2.0
+                                 - plan.platform_velocities[0])))
