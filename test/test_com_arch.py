@@ -86,13 +86,16 @@ def test_a_round_cuts_every_broken_peak_and_thins_its_neighbours():
     assert force_cut_points(norms, 1.2).size == 0
 
 
-def test_a_duration_decided_early_is_decided_as_the_converged_lp_decides_it(robot):
+def test_a_duration_decided_early_is_decided_as_the_converged_lp_decides_it(robot,
+                                                                            monkeypatch):
     """
     Rounds stopped once a duration passes or fails agree with rounds run to the end.
 
     On either side of the shortest duration: the LP's peak they report is at most the least
     peak, and the plan of a passed one's motion keeps the force on the frame in the budget.
+    The search starts from its own first guess, not the last arch's (other tests').
     """
+    monkeypatch.setattr(shaped_arch_module, '_LAST_FACTORS', {})
     arch = make_arch(robot, *standard_cycle(robot), LIFT)
     problem = _ArchLP(robot, arch_corridor(arch, CLEARANCE), OBJECT_MASS, BUDGET,
                       robot.frame.residual_tolerance, 1000.0, None, 0.2)

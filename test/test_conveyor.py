@@ -3,9 +3,11 @@
 import json
 
 from delta_balance import PlanningError
-from delta_balance.planning.conveyor import from_the_place, plan_conveyor_cycle
-from delta_balance.planning.pick_place import (BUDGET, FRAME_MARGIN, LIFT, OBJECT_MASS,
-                                               standard_cycle)
+from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
+from delta_balance.planning.conveyor import (ENTRY_MARGIN, from_the_place, INTERCEPT_MARGIN,
+                                             plan_belt_pick_place, plan_conveyor_cycle)
+from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, FRAME_MARGIN, LIFT,
+                                               OBJECT_MASS, plan_pick_place, standard_cycle)
 import numpy as np
 import pytest
 
@@ -159,3 +161,92 @@ def test_the_cycle_command_on_a_belt_times_and_runs_its_rows(capsys):
         main(['cycle', '--conveyor-speed', '0.1', '--profiles', 'blended'])
     assert refused.value.code == 2
     assert 'at rest only' in capsys.readouterr().err
+
+
+def test_a_request_meets_the_object_where_the_belt_has_brought_it(robot):
+    """
+    Closed form: the object seen at p0 at the start is at p0 + v t; the arch ends there.
+
+    It waits its lead first (at most the aim's margin past its duration, with its own
+    duration as the guess), then rides with the object and carries it from where it is.
+    """
+    pick, place = standard_cycle(robot)
+    velocity = np.array([0.0, SPEED, 0.0])
+    seen = pick - 0.2 * velocity
+    request = plan_belt_pick_place(robot, place, seen, velocity, place, LIFT, OBJECT_MASS,
+                                   BUDGET)
+    arrive = request.lead + request.to_pick.motion_time
+    to_pick = request.to_pick.plan
+    assert to_pick.platform_positions[-1] == pytest.approx(seen + arrive * velocity, abs=1e-9)
+    assert to_pick.platform_velocities[-1] == pytest.approx(velocity, abs=1e-9)
+    assert 0.0 <= request.lead <= INTERCEPT_MARGIN * request.to_pick.motion_time * 1.5
+    grip = request.grip
+    assert request.attach_time == pytest.approx(arrive + request.to_pick.settling.time)
+    assert grip.platform_positions == pytest.approx(
+        seen + np.outer(request.attach_time + grip.t, velocity), abs=1e-9)
+    carry = request.to_place.plan
+    assert carry.platform_positions[0] == pytest.approx(grip.platform_positions[-1], abs=1e-9)
+    assert carry.platform_positions[-1] == pytest.approx(place, abs=1e-9)
+    assert request.frame_force <= BUDGET * (1.0 + FRAME_MARGIN)
+    again = plan_belt_pick_place(robot, place, seen, velocity, place, LIFT, OBJECT_MASS, BUDGET,
+                                 guess=request.to_pick.motion_time)
+    assert 0.0 <= again.lead <= INTERCEPT_MARGIN * again.to_pick.motion_time * 1.001
+
+
+def test_a_request_on_a_belt_at_rest_is_the_static_pick_and_place(robot):
+    """
+    Reduction: at 0 m/s no lead, the ride a hold, the request plan_pick_place's.
+
+    The force on the frame differs a little: where the arch meets the ride the timeline
+    keeps the ride's first sample (as join_plans does), where a wait at rest steps the
+    arch's force to 0 over pick_place.LOAD_STEP.
+    """
+    pick, place = standard_cycle(robot)
+    still = plan_belt_pick_place(robot, place, pick, (0.0, 0.0, 0.0), place, LIFT, OBJECT_MASS,
+                                 BUDGET)
+    static = plan_pick_place(robot, place, pick, place, LIFT, OBJECT_MASS, BUDGET,
+                             row='com_arch')
+    assert still.lead == 0.0
+    assert still.duration == pytest.approx(static.duration, rel=1e-6)
+    assert still.frame_force == pytest.approx(static.frame_force, rel=5e-3)
+
+
+def test_an_object_that_leaves_the_reach_first_is_missed_and_says_when(robot):
+    """The instant named is where the object leaves the joints' range (within 2 ms)."""
+    pick, place = standard_cycle(robot)
+    velocity = np.array([0.0, 0.5, 0.0])
+    seen = pick + np.array([0.0, 0.45, 0.0])
+    with pytest.raises(PlanningError, match='missed: the object leaves the reach') as missed:
+        plan_belt_pick_place(robot, place, seen, velocity, place, LIFT, OBJECT_MASS, BUDGET)
+    leaves = float(str(missed.value).split('reach ')[1].split(' s')[0])
+
+    def in_reach(t):
+        try:
+            alpha = inverse_kinematics(robot, (seen + t * velocity)[None])
+        except UnreachableError:
+            return False
+        return bool(np.all((alpha >= robot.position_min) & (alpha <= robot.position_max)))
+    assert in_reach(leaves - 2e-3) and not in_reach(leaves + 2e-3)
+
+
+def test_an_object_seen_upstream_is_met_once_it_is_in_reach(robot):
+    """
+    A camera sees the object before the robot can reach it: the arch waits for it.
+
+    It meets it ENTRY_MARGIN and the clearance after it came into the joints' range.
+    """
+    pick, place = standard_cycle(robot)
+    velocity = np.array([0.0, 0.5, 0.0])
+    seen = pick - np.array([0.0, 0.6, 0.0])  # beyond the joints' range upstream
+    request = plan_belt_pick_place(robot, place, seen, velocity, place, LIFT, OBJECT_MASS,
+                                   BUDGET, guess=0.2)
+    arrive = request.lead + request.to_pick.motion_time
+    assert request.lead > 0.1
+    meet = seen + arrive * velocity
+    assert request.to_pick.plan.platform_positions[-1] == pytest.approx(meet, abs=1e-9)
+    entered = arrive - ENTRY_MARGIN - CLEARANCE / 0.5  # found within 1 ms
+    for t, inside in ((entered - 3e-3, False), (entered + 3e-3, True)):
+        alpha = inverse_kinematics(robot, (seen + t * velocity)[None])
+        assert np.all((alpha >= robot.position_min) & (alpha <= robot.position_max)) == inside
+    with pytest.raises(PlanningError, match='out of reach over the next'):
+        plan_belt_pick_place(robot, place, seen, -velocity, place, LIFT, OBJECT_MASS, BUDGET)

@@ -16,13 +16,32 @@ with a target velocity runs, the frame left to settle while the tool rides.
 from dataclasses import replace
 
 from delta_balance.model.description import check_payload
+from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
 from delta_balance.planning.arch import belt_velocity, make_arch
 from delta_balance.planning.pick_place import (CLEARANCE, Cycle, DWELL, frame_force, FRAME_ROWS,
-                                               plan_arch, ringing_after, STEADY_ITERATIONS,
+                                               pick_place_timeline, PickPlace, plan_arch,
+                                               ringing_after, STEADY_ITERATIONS,
                                                within_frame_budget)
 from delta_balance.planning.planner import plan_platform_path
-from delta_balance.planning.sampling import as_positive, PlanningError, sample_times
+from delta_balance.planning.sampling import as_point, as_positive, PlanningError, sample_times
 import numpy as np
+
+INTERCEPT_MARGIN = 0.01
+"""
+The arch onto a moving object is aimed this fraction past its guessed duration, and waits at
+its start for what it is shorter: a guess a little short would otherwise plan it again.
+"""
+MAX_AIMS = 4
+"""Arches aimed at a moving object, each at the last one's duration, before it is refused."""
+ENTRY_MARGIN = 0.1
+"""
+s after an object comes into reach that it is met at the earliest (and ``clearance`` in): the
+arch's set-down follows it in its column, back to where it was some 50 ms before.
+"""
+WINDOW_HORIZON = 10.0
+"""s after the request's start over which the object's way out of reach is looked for."""
+WINDOW_RESOLUTION = 1e-3
+"""s: how closely the instant the object leaves the reach is found."""
 
 
 RIDING = 'riding'
@@ -101,3 +120,122 @@ def from_the_place(cycle, periods=1):
                                   for stage in stages[:back])
     return [(period * cycle.cycle_time + stage.start - start, stage.plan)
             for period in range(periods) for stage in order if stage.plan is not None]
+
+
+def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
+                         max_shaking_force, row='com_arch', payload=0.0, dwell=DWELL,
+                         rate=1000.0, clearance=CLEARANCE, ringing=None, guess=None):
+    """
+    Plan one pick and place of an object riding a belt at ``velocity`` (m/s): a PickPlace.
+
+    The robot is at rest at ``start`` and the object at ``pick`` at the request's start
+    (t = 0).  The arch to it (``row``, of pick_place.BELT_ROWS) meets it at t_p = lead + T,
+    T its duration to where the object is at t_p: aimed INTERCEPT_MARGIN past a guess of T
+    (``guess`` s; default, the arch to where the object is at 0), it waits lead >= 0 first,
+    and one that comes out longer is aimed again at its own duration.  An object not yet in
+    reach (a camera sees it upstream) is met ENTRY_MARGIN after it is, and ``clearance`` in
+    (com_arch's column about it).  The tool rides with
+    the object while the frame settles and the gripper closes, then carries it to the
+    static ``place``; ``payload``, ``ringing`` and the budget as in plan_pick_place.
+    Refuses ``missed: ...`` where the ride would leave the robot's reach, saying when the
+    object leaves it.
+    """
+    velocity = belt_velocity('belt velocity', velocity)
+    start, pick = as_point('start', start), as_point('pick', pick)
+    force = as_positive('max_shaking_force', max_shaking_force)
+    dwell = as_positive('dwell', dwell)
+    options = {'row': row, 'rate': rate, 'clearance': as_positive('clearance', clearance)}
+    frame, on_frame = robot.frame, row in FRAME_ROWS and robot.frame is not None
+    ringing = ringing if on_frame else None
+
+    entry = _entry_time(robot, pick, velocity)
+    if entry > 0.0:
+        entry += ENTRY_MARGIN + options['clearance'] / np.linalg.norm(velocity)
+
+    def request_at(budget):
+        aim, to_pick = guess, None
+        for _ in range(MAX_AIMS):
+            target = max(entry, 0.0 if aim is None else aim * (1.0 + INTERCEPT_MARGIN))
+            meet = pick + target * velocity
+            _check_in_reach(robot, pick, velocity, entry, target, target)
+            to_pick = plan_arch(robot, make_arch(robot, start, meet, lift, None, velocity),
+                                payload, budget, **options, ringing=ringing)
+            if not velocity.any():  # a belt at rest: the object waits where it is
+                target = to_pick.motion_time
+                break
+            if aim is not None and to_pick.motion_time <= target:
+                break
+            aim = to_pick.motion_time
+        else:
+            raise PlanningError(f'the arch onto the object on the belt, aimed {MAX_AIMS} '
+                                f'times, came out longer each time: last {aim:.4f} s')
+        settle = to_pick.settling.time
+        _check_in_reach(robot, pick, velocity, entry, target, target + settle + dwell)
+        wait = riding_plan(robot, meet, velocity, settle, payload, rate) if settle > 0 else None
+        grip = riding_plan(robot, meet + settle * velocity, velocity, dwell,
+                           payload + object_mass, rate)
+        lead = target - to_pick.motion_time
+        rides = [(lead, to_pick.plan)] + [(target + ride_start, plan) for ride_start, plan in
+                                          ((0.0, wait), (settle, grip)) if plan is not None]
+        into_place = None if frame is None else ringing_after(
+            frame, rides, target + settle + dwell, ringing)
+        to_place = plan_arch(robot, make_arch(robot, grip.platform_positions[-1], place, lift,
+                                              velocity, None), payload + object_mass, budget,
+                             **options, ringing=into_place if on_frame else None)
+        request = PickPlace(to_pick, to_place, float(dwell), float(object_mass), budget,
+                            ringing=ringing, lead=lead, wait=wait, grip=grip)
+        if frame is None:
+            return request
+        return replace(request, frame_force=frame_force(
+            frame, *pick_place_timeline(request, 1 if on_frame else 2), ringing))
+
+    return within_frame_budget(request_at, force, on_frame)
+
+
+def _check_in_reach(robot, pick, velocity, since, first, last):
+    """
+    Refuse (``missed: ...``) the object on its belt out of reach between two instants, s.
+
+    It is in reach at ``since``: the refusal says when it leaves it.
+    """
+    times = np.linspace(first, last, max(2, round((last - first) / WINDOW_RESOLUTION) + 1))
+    if _reachable(robot, pick, velocity, times):
+        return
+    low = since
+    high = next(t for t in times if not _reachable(robot, pick, velocity, [t]))
+    while high - low > WINDOW_RESOLUTION:
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if _reachable(robot, pick, velocity, [middle]) else \
+            (low, middle)
+    needed = f'the arch would meet it at {first:.3f} s' if last == first else \
+        f'the tool would ride with it from {first:.3f} to {last:.3f} s'
+    raise PlanningError(f"missed: the object leaves the reach {low:.3f} s after the request's "
+                        f'start, at {np.round(pick + low * velocity, 4).tolist()} m; {needed}')
+
+
+def _entry_time(robot, pick, velocity):
+    """Return the first instant, s from 0, at which the object is in reach; or refuse it."""
+    if _reachable(robot, pick, velocity, [0.0]):
+        return 0.0
+    steps = np.arange(WINDOW_RESOLUTION, WINDOW_HORIZON, 10.0 * WINDOW_RESOLUTION)
+    inside = next((t for t in steps if _reachable(robot, pick, velocity, [t])), None)
+    if inside is None:
+        raise PlanningError(f'missed: the object at {np.round(pick, 6).tolist()} m moving at '
+                            f'{velocity.tolist()} m/s is out of reach over the next '
+                            f'{WINDOW_HORIZON:g} s')
+    low, high = inside - 10.0 * WINDOW_RESOLUTION, inside
+    while high - low > WINDOW_RESOLUTION:
+        middle = 0.5 * (low + high)
+        low, high = (low, middle) if _reachable(robot, pick, velocity, [middle]) else \
+            (middle, high)
+    return high
+
+
+def _reachable(robot, pick, velocity, times):
+    """Whether the object, at ``pick`` at 0 on its belt, is in reach at every one of ``times``."""
+    points = pick + np.outer(times, velocity)
+    try:
+        alpha = inverse_kinematics(robot, points)
+    except UnreachableError:
+        return False
+    return bool(np.all((alpha >= robot.position_min) & (alpha <= robot.position_max)))

@@ -458,6 +458,9 @@ class PickPlace:
     (``release_time``) and dwells.  The next request starts at ``duration``, from the place.
     Its budget holds on the frame when the cell makes it twice in a row from rest, or, by a
     row of FRAME_ROWS, once from the ``ringing`` (a FrameState) that the frame starts with.
+    A pick on a belt (planning/conveyor.py) waits ``lead`` s at the start, for the object to
+    come where the arch meets it, and ``wait`` and ``grip`` are the Plans of the tool riding
+    with it while the frame settles and while the gripper closes.
     """
 
     to_pick: ArchMove
@@ -467,6 +470,9 @@ class PickPlace:
     budget: float = None  # N, the budget its moves were planned to
     frame_force: float = None  # N, peak force on the frame (see above), None without one
     ringing: object = None  # the FrameState it starts with, None: at rest
+    lead: float = 0.0
+    wait: object = None
+    grip: object = None
 
     def ringing_at_end(self, frame):
         """Return the FrameState at ``duration``: what the next request starts with."""
@@ -475,8 +481,8 @@ class PickPlace:
     @property
     def attach_time(self):
         if self.to_pick is None:
-            return 0.0
-        return self.to_pick.motion_time + self.to_pick.settling.time
+            return self.lead
+        return self.lead + self.to_pick.motion_time + self.to_pick.settling.time
 
     @property
     def to_place_start(self):
@@ -493,9 +499,18 @@ class PickPlace:
     @property
     def moves(self):
         """Return (name, start, ArchMove) of the moves in order."""
-        moves = (('to pick', 0.0, self.to_pick), ('to place', self.to_place_start,
-                                                  self.to_place))
+        moves = (('to pick', self.lead, self.to_pick), ('to place', self.to_place_start,
+                                                        self.to_place))
         return tuple(move for move in moves if move[2] is not None)
+
+    @property
+    def timed_plans(self):
+        """Return (start, Plan) of the moves and the rides on a belt, in order."""
+        rides = (() if self.wait is None else ((self.attach_time - self.wait.duration,
+                                                self.wait),)) + \
+            (() if self.grip is None else ((self.attach_time, self.grip),))
+        return tuple(sorted([(start, move.plan) for _, start, move in self.moves] + list(rides),
+                            key=lambda timed: timed[0]))
 
     @property
     def peak_shaking_force(self):
@@ -504,8 +519,8 @@ class PickPlace:
 
 def pick_place_timeline(request, repeats=2):
     """Return (start, Plan) of the moves of ``request`` made ``repeats`` times, and the end."""
-    return ([(repeat * request.duration + start, move.plan) for repeat in range(repeats)
-             for _, start, move in request.moves], repeats * request.duration)
+    return ([(repeat * request.duration + start, plan) for repeat in range(repeats)
+             for start, plan in request.timed_plans], repeats * request.duration)
 
 
 def plan_pick_place(robot, start, pick, place, lift, object_mass, max_shaking_force,
