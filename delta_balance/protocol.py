@@ -37,6 +37,9 @@ OBJECT_SCHEDULE = 'object_schedule'      # trajectory_msgs/JointTrajectory, plan
 # is the pick's wrench, force.z = -object_mass g.  The object schedule has one joint:
 CYCLE_ENTRIES = ('pick', 'place', 'lift')
 OBJECT_JOINT = 'object_mass'             # kg the gripper holds from each point's time on
+# An object on a belt, in the schedule's points after the mass: where it is at the point's
+# time (positions, m, base frame) and its velocity (velocities, m/s)
+OBJECT_POSITION_JOINTS = ('object_x', 'object_y', 'object_z')
 
 
 class Level:
@@ -67,6 +70,7 @@ class Event:
     EXECUTING = 'executing'      # sim, OK: its first step ran
     DONE = 'done'                # sim, OK: its last point was reached
     CARRYING = 'carrying'        # sim, OK: from this step on it carries ``payload`` kg
+    MISSED = 'missed'            # sim, WARN: the gripper closed too far from its belt's object
     MOVE = 'move'                # monitor metrics: the figures of one executed move
     RECORDING = 'recording'      # monitor status, OK
     NOT_RECORDING = 'not recording'  # monitor status, ERROR (``error``)
@@ -103,6 +107,11 @@ class Key:
     ATTACH_TIME = 'attach_time'
     RELEASE_TIME = 'release_time'
     OBJECT_MASS = 'object_mass'
+    BELT_VELOCITY = 'belt_velocity'  # m/s: the pick's belt, of a cycle request on a belt
+    # The sim's, as the gripper closes on a belt's object: the tool from the object, m, m/s
+    PICK_POSITION_ERROR = 'pick_position_error'
+    PICK_VELOCITY_ERROR = 'pick_velocity_error'
+    MISSED = 'missed'  # the monitor's, of a move whose gripper closed beside its object
     RIGID_BUDGET = 'rigid_budget'  # N: the budget on a rigid base that keeps the frame's force
     FRAME_FORCE = 'frame_force'    # N: peak force on the compliant frame (prefixed predicted_)
     # The frame's figures of a move, worst over modes (m, s), and each mode's residual (m):

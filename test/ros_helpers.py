@@ -253,6 +253,8 @@ def bad_cycle_requests(robot):
     turned.transforms[0].rotation.z, turned.transforms[0].rotation.w = math.sin(0.1), \
         math.cos(0.1)
     nan_place = cycle_message(pick, (place[0], math.nan, place[2]), LIFT, OBJECT_MASS)
+    place_moving = cycle_message(pick, place, LIFT, OBJECT_MASS, belt_velocity=(0.0, 0.3, 0.0))
+    place_moving.twist[1].linear.y = 0.3
     return [
         ('pick out of reach', cycle_message(far, place, LIFT, OBJECT_MASS), 'workspace'),
         ('place out of reach', cycle_message(pick, far, LIFT, OBJECT_MASS), 'workspace'),
@@ -275,6 +277,7 @@ def bad_cycle_requests(robot):
         ('a belt velocity not finite', cycle_message(pick, place, LIFT, OBJECT_MASS,
                                                      belt_velocity=(math.nan, 0.0, 0.0)),
          'not finite'),
-        ('a belt velocity', cycle_message(pick, place, LIFT, OBJECT_MASS,
-                                          belt_velocity=(0.0, 0.3, 0.0)), 'not planned yet'),
+        ('a place on a belt', place_moving, "only the pick's twist"),
+        ('a belt too fast to ride', cycle_message(pick, place, LIFT, OBJECT_MASS,
+                                                  belt_velocity=(0.0, 20.0, 0.0)), 'too fast'),
     ]

@@ -4,7 +4,7 @@ import json
 
 from delta_balance import PlanningError
 from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
-from delta_balance.planning.conveyor import (ENTRY_MARGIN, from_the_place, INTERCEPT_MARGIN,
+from delta_balance.planning.conveyor import (COLUMN_MARGIN, from_the_place, INTERCEPT_MARGIN,
                                              plan_belt_pick_place, plan_conveyor_cycle)
 from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, FRAME_MARGIN, LIFT,
                                                OBJECT_MASS, plan_pick_place, standard_cycle)
@@ -233,7 +233,7 @@ def test_an_object_seen_upstream_is_met_once_it_is_in_reach(robot):
     """
     A camera sees the object before the robot can reach it: the arch waits for it.
 
-    It meets it ENTRY_MARGIN and the clearance after it came into the joints' range.
+    It meets it COLUMN_MARGIN and the clearance after it came into the joints' range.
     """
     pick, place = standard_cycle(robot)
     velocity = np.array([0.0, 0.5, 0.0])
@@ -244,7 +244,7 @@ def test_an_object_seen_upstream_is_met_once_it_is_in_reach(robot):
     assert request.lead > 0.1
     meet = seen + arrive * velocity
     assert request.to_pick.plan.platform_positions[-1] == pytest.approx(meet, abs=1e-9)
-    entered = arrive - ENTRY_MARGIN - CLEARANCE / 0.5  # found within 1 ms
+    entered = arrive - COLUMN_MARGIN - CLEARANCE / 0.5  # found within 1 ms
     for t, inside in ((entered - 3e-3, False), (entered + 3e-3, True)):
         alpha = inverse_kinematics(robot, (seen + t * velocity)[None])
         assert np.all((alpha >= robot.position_min) & (alpha <= robot.position_max)) == inside

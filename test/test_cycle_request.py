@@ -8,6 +8,7 @@ it was built, and plans the pick and place that the library's cycle has.
 from delta_balance import load_robot
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.nodes.cycle_request import cycle_message, read_cycle_message
+from delta_balance.planning.conveyor import plan_belt_pick_place
 from delta_balance.planning.pick_place import (BUDGET, LIFT, OBJECT_MASS, plan_cycle,
                                                plan_pick_place, standard_cycle)
 import numpy as np
@@ -16,7 +17,9 @@ from ros_helpers import bad_cycle_requests
 
 
 def plan_request(robot, message, start):
-    pick, place, lift, object_mass = read_cycle_message(message, 'delta_base')
+    pick, place, lift, object_mass, belt = read_cycle_message(message, 'delta_base')
+    if belt is not None:  # the object where it is at the start
+        return plan_belt_pick_place(robot, start, pick, belt, place, lift, object_mass, BUDGET)
     return plan_pick_place(robot, start, pick, place, lift, object_mass, BUDGET)
 
 
@@ -37,6 +40,9 @@ def test_a_request_reads_back_as_it_was_built(robot):
     assert read_cycle_message(empty, 'delta_base')[3] == 0.0  # no wrench, no object
     still = cycle_message(pick, place, LIFT, OBJECT_MASS, belt_velocity=(0.0, 0.0, 0.0))
     assert read_cycle_message(still, 'delta_base')[:3] == got[:3]  # a zero twist: at rest
+    assert got[4] is None and read_cycle_message(still, 'delta_base')[4] is None
+    moving = cycle_message(pick, place, LIFT, OBJECT_MASS, belt_velocity=(0.1, 0.3, 0.0))
+    assert read_cycle_message(moving, 'delta_base')[4].tolist() == [0.1, 0.3, 0.0]
 
 
 def test_a_request_from_the_place_is_the_library_cycle(robot):

@@ -386,3 +386,25 @@ def test_a_new_payload_starts_the_rest_window_again():
     (move,) = feed(MoveSegmenter(), events)
     assert move.rest_start == 1.15  # the tare takes no sample at the old weight
     assert offline(events) == [move]
+
+
+def test_a_move_that_picks_off_a_belt_takes_the_sims_pick_errors_and_a_miss():
+    """The gripper's errors come in the sim's carrying (or missed) status during the move."""
+    for message, missed in (('carrying', False), ('missed', True)):
+        events = (samples(1.0, 1.5)
+                  + [plan_status(101.5, 'com_arch', 0.0, 1000.0, 'a'),
+                     status(101.6, SIM, 'executing', stamp=1.6, trajectory_id=1,
+                            trajectory_digest='a')]
+                  + samples(1.501, 1.7)
+                  + [status(101.7, SIM, message, stamp=1.7, payload=2.0, object_mass=2.0,
+                            pick_position_error=2.5e-4, pick_velocity_error=1e-4)]
+                  + samples(1.701, 1.9)
+                  + [status(101.9, SIM, 'done', stamp=1.9, trajectory_id=1,
+                            trajectory_digest='a')])
+        move, = feed(MoveSegmenter(), events)
+        assert (move.pick_position_error, move.pick_velocity_error, move.missed) == \
+            (2.5e-4, 1e-4, missed)
+        assert offline(events) == [move]
+    at_rest, = feed(MoveSegmenter(), events[:len(samples(1.0, 1.5)) + 2] + [
+        status(101.9, SIM, 'done', stamp=1.9, trajectory_id=1, trajectory_digest='a')])
+    assert math.isnan(at_rest.pick_position_error) and not at_rest.missed

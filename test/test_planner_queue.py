@@ -57,7 +57,7 @@ def fake_request(duration, end, frame_force=1.0):
     """Make a planned pick and place as the chain reads it: its duration and where it ends."""
     plan = SimpleNamespace(platform_positions=[np.zeros(3), np.array(end, dtype=float)])
     return SimpleNamespace(duration=duration, to_place=SimpleNamespace(plan=plan),
-                           frame_force=frame_force, ringing=None)
+                           frame_force=frame_force, ringing=None, grip=None)
 
 
 @pytest.fixture
@@ -171,7 +171,8 @@ def test_cycles_chain_from_where_the_queued_ones_end(chain, clock):
     start_ns, key = chain.request_key((0.0, 0.0, -0.9), 'pick', 'place', 0.02, 0.1, 40.0,
                                       'com_bangbang', 0.5, 0.1, 1000.0)
     assert start_ns == now + LEAD_NS and key[0] == (0.0, 0.0, -0.9) and key[-1] is None
-    assert key[1:-1] == ('pick', 'place', 0.02, 0.1, 40.0, 'com_bangbang', 0.5, 0.1, 1000.0)
+    assert key[1:-1] == ('pick', 'place', 0.02, 0.1, 40.0, 'com_bangbang', 0.5, 0.1, 1000.0,
+                         None)  # at rest, not on a belt
     assert chain.queue(fake_request(2.0, (0.1, 0.0, -0.9)), start_ns, 40.0, 0.5) \
         == (start_ns, 1.0)
     first_end = start_ns + 2 * NS

@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ElementTree
 
 from delta_balance import protocol
 from delta_balance.model.description import config_directory, GRAVITY
-from delta_balance.model.kinematics import inverse_kinematics
+from delta_balance.model.kinematics import forward_kinematics, inverse_kinematics
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import support
 from delta_balance.nodes.planner_node import object_schedule_message
@@ -347,6 +347,36 @@ def test_a_bad_object_schedule_is_refused_whole(make_probe, robot):
                                'the refusal of the schedule')
     assert refused['reason'].startswith('object schedule: payload')
     assert not any(status['message'] == 'carrying' for status in probe.statuses)
+
+
+def test_the_gripper_takes_a_belt_s_object_within_pick_tolerance_and_misses_it_beyond(
+        make_probe, robot):
+    """
+    An object on a belt is taken only where the tool is within pick_tolerance (2 mm) of it.
+
+    The robot holds still: an object scheduled where forward kinematics of its joint state
+    puts the tool, at rest, is taken with its errors; one 3 mm off rides on, a WARN missed.
+    """
+    probe = make_probe()
+    schedule = probe.node.create_publisher(JointTrajectory, protocol.OBJECT_SCHEDULE,
+                                           support.RELIABLE)
+    probe.spin_until(lambda: schedule.get_subscription_count(), 'the object schedule reader')
+    tool = forward_kinematics(robot, np.array(probe.joint_state.position))
+    still = np.zeros(3)
+    for offset, event in ((np.array([0.003, 0.0, 0.0]), 'missed'), (np.zeros(3), 'carrying')):
+        seen = len(probe.statuses)
+        schedule.publish(object_schedule_message(probe.sim.now_ns() + 20_000_000, (
+            (0.0, 2.0, tool + offset, still),)))
+        answer = probe.spin_until(lambda: next((
+            status for status in probe.statuses[seen:]
+            if status['message'] in ('missed', 'carrying')), None), f'the gripper ({event})')
+        assert answer['message'] == event
+        assert float(answer['pick_position_error']) == pytest.approx(
+            np.linalg.norm(offset), abs=1e-6)
+        assert float(answer['pick_velocity_error']) < 1e-6
+        assert answer['level'] == (DiagnosticStatus.WARN if event == 'missed' else
+                                   DiagnosticStatus.OK)
+    assert float(answer['object_mass']) == 2.0
 
 
 def test_a_sim_started_after_a_trajectory_was_published_does_not_execute_it(

@@ -65,7 +65,9 @@ class ExecutedMove:
 
     Samples received before ``epoch`` belong to an earlier run of the simulator; the tare
     window starts after ``rest_start``, the end of the previous move or the object's last
-    change: the sample stamped then is of the step that took the change, not of rest.
+    change: the sample stamped then is of the step that took the change, not of rest.  A
+    move that picks an object off a belt has the sim's ``pick_position_error`` (m) and
+    ``pick_velocity_error`` (m/s) as the gripper closed, and whether it ``missed`` it.
     """
 
     trajectory_id: str
@@ -78,6 +80,9 @@ class ExecutedMove:
     predicted_peak_force: float = math.nan
     predicted_peak_moment: float = math.nan
     interrupted: bool = False
+    pick_position_error: float = math.nan
+    pick_velocity_error: float = math.nan
+    missed: bool = False
 
     def rest_before(self, stamps, window):
         """Return which ``stamps`` (N,) are of the tare's rest: ``window`` s before the start."""

@@ -69,6 +69,12 @@ class MoveSegmenter:
             ended.append(self._close(stamp, interrupted=False))
         elif status.message == Event.CARRYING and self._active is None:
             self._rest_start = max(self._rest_start, stamp)  # the old weight is no rest
+        if status.message in (Event.CARRYING, Event.MISSED) and self._active is not None \
+                and Key.PICK_POSITION_ERROR in status.values:  # a pick off a belt, moving
+            self._active = replace(
+                self._active, missed=status.message == Event.MISSED,
+                pick_position_error=_number(status.values[Key.PICK_POSITION_ERROR]),
+                pick_velocity_error=_number(status.values.get(Key.PICK_VELOCITY_ERROR)))
         return ended
 
     def _take_plan(self, values):

@@ -99,6 +99,10 @@ class MoveMetrics:
                    Key.PREDICTED_PEAK_FORCE: move.predicted_peak_force,
                    Key.PREDICTED_PEAK_MOMENT: move.predicted_peak_moment,
                    Key.SAMPLES: self.samples, Key.INTERRUPTED: move.interrupted}
+        if not math.isnan(move.pick_position_error):
+            figures.update({Key.PICK_POSITION_ERROR: move.pick_position_error,
+                            Key.PICK_VELOCITY_ERROR: move.pick_velocity_error,
+                            Key.MISSED: move.missed})
         if self.frame is not None:
             figures.update(frame_keys(self.frame, self.time, self.force))
         return {key: finite_or_none(value) for key, value in figures.items()}

@@ -197,6 +197,8 @@ class CycleReport:
     move in order, ``object_changes`` (stamp s, kg) each object the sim took or let go and
     ``answer_times`` (s) how long the planner took to answer each request, sent to answered.
     The steady cycle is from the second request on: the first one comes from elsewhere.
+    Picks off a belt: ``missed`` are the planner's refusals of objects it cannot reach in
+    time, and the moves' metrics have the sim's pick errors.
     """
 
     profile: str
@@ -205,6 +207,25 @@ class CycleReport:
     moves: tuple
     object_changes: tuple
     answer_times: tuple = ()
+    missed: tuple = ()
+
+    def belt_lines(self):
+        """Return the figures of picks off a belt: picks per minute, missed, pick errors."""
+        attaches = [stamp for stamp, mass in self.object_changes if mass > 0.0]
+        errors = [(float(row[Key.PICK_POSITION_ERROR]), float(row[Key.PICK_VELOCITY_ERROR]))
+                  for row in self.moves if Key.PICK_POSITION_ERROR in row]
+        missed = sum(row.get(Key.MISSED) == TRUE for row in self.moves)
+        rate = 60.0 * (len(attaches) - 1) / (attaches[-1] - attaches[0]) \
+            if len(attaches) > 1 else math.nan
+        position, velocity = (np.array(values) for values in zip(*errors)) if errors else \
+            (np.full(1, math.nan), np.full(1, math.nan))
+        return [f'  picks off the belt: {len(attaches)} taken, {rate:.1f} picks/min measured '
+                f'(the grippers closing); {len(self.missed)} missed by the planner (out of '
+                f'reach in time), {missed} by the gripper (beside its object)',
+                f'  pick errors as the gripper closed: {1e3 * np.median(position):.3f} mm '
+                f'median, {1e3 * position.max():.3f} mm at most; '
+                f'{1e3 * np.median(velocity):.3f} mm/s median, {1e3 * velocity.max():.3f} '
+                'mm/s at most']
 
     @property
     def periods(self):

@@ -23,6 +23,7 @@ from delta_balance.demo.scenario import (CellError, CycleReport, MoveResult, pap
 from delta_balance.model.description import load_robot
 from delta_balance.nodes import support
 from delta_balance.nodes.cycle_request import cycle_message
+from delta_balance.planning.conveyor import belt_objects, BELT_WIDTH, plan_conveyor_cycle
 from delta_balance.planning.pick_place import PLANNER_PROFILES, random_requests, standard_cycle
 from delta_balance.protocol import (Event, Key, stamp_seconds, status_dict, status_values,
                                     TRUE)
@@ -55,6 +56,12 @@ RETRY_PERIOD = 0.05
 # Cycle requests kept queued ahead of the one the sim runs, so that planning never waits:
 # the next one is planned while these run (com_arch's plans need four: doc/cycles.md).
 REQUESTS_AHEAD = 2
+# A belt's objects come this much slower than the steady cycle on it at worst across the
+# belt: a robot behind its objects meets them downstream, on longer arches, and falls
+# further behind.
+BELT_SPACING = 0.03
+FIRST_LEAD = 5.0  # s more between a belt's first object seen and its reaching the pick
+STREAM_LEAD = 1.0  # s more for the stream of objects after it
 STAMP_TOLERANCE = 1e-6  # s: one instant in two stamps, each float seconds since the epoch
 
 
@@ -181,49 +188,124 @@ class CellController(Node):
         :class:`CycleReport` once every move is done and measured; a refused request, a
         rejected move or aborted cycles raise CellError.
         """
+        requests = [cycle_message(pick, place, lift, object_mass) for pick, place in ends]
+        return self._play_requests(requests, profile, max_shaking_force, progress, timeout,
+                                   ahead)
+
+    def play_belt_picks(self, count, speed, seed, lift, object_mass, profile,
+                        max_shaking_force, progress=None, timeout=STEP_TIMEOUT,
+                        ahead=REQUESTS_AHEAD, ends=None):
+        """
+        Ask for ``count`` picks off a belt along y at ``speed`` m/s, as a camera sees them.
+
+        The belt runs through the pick of ``ends`` (default the standard cycle's) and each
+        object goes to its place.  The objects come at the rate the robot sustains: the
+        steady cycle (planning.conveyor.plan_conveyor_cycle by ``profile``) with its pick at
+        the belt's middle and edges, the longest, BELT_SPACING more; anywhere across the
+        belt (belt_objects).  The camera sees each ``ahead`` + 1 of those periods
+        (and STREAM_LEAD s) before it reaches the pick, and each request goes out once its
+        object is seen, stamped then (this node's clock, which the sim's keeps to in real
+        time), ``ahead`` kept ahead as for :meth:`play_cycles`.  One object comes first on
+        its own, seen FIRST_LEAD s earlier: the planner's first plan of a belt searches its
+        gates.
+        A request refused ``missed`` is counted, not an error.  Returns the CycleReport of
+        the ``count`` objects after that first one.
+        """
+        robot = load_robot()
+        pick, place = standard_cycle(robot) if ends is None else ends
+        velocity = np.array([0.0, float(speed), 0.0])
+        across = np.array([BELT_WIDTH / 2.0, 0.0, 0.0])
+        spacing = (1.0 + BELT_SPACING) * max(
+            plan_conveyor_cycle(robot, pick + side * across, place, lift, object_mass,
+                                max_shaking_force, velocity, row=profile).cycle_time
+            for side in (-1.0, 0.0, 1.0))
+        look = (ahead + 1) * spacing
+
+        def play(count, seed, lead):
+            objects = belt_objects(count, seed, pick, velocity, spacing, look + lead,
+                                   first=self._now() + look + lead)
+            requests = []
+            for seen, position in objects:
+                request = cycle_message(position, place, lift, object_mass,
+                                        belt_velocity=velocity)
+                request.header.stamp = support.time_message(round(seen * support.NANOSECONDS))
+                requests.append(request)
+            return self._play_requests(requests, profile, max_shaking_force, progress,
+                                       timeout, ahead, [seen for seen, _ in objects])
+        self.wait_until_ready()
+        play(1, seed + 1, FIRST_LEAD)
+        return play(count, seed, STREAM_LEAD)
+
+    def _play_requests(self, requests, profile, max_shaking_force, progress, timeout, ahead,
+                       seen=None):
+        """
+        Send ``requests``, ``ahead`` kept ahead, each once this node's clock is at ``seen``.
+
+        See :meth:`play_cycles`; with ``seen`` (the belt's objects, s) a ``missed`` refusal
+        is counted in the report.
+        """
         self.wait_until_ready()
         self._send_payload(0.0, timeout)
         self.set_planner_parameters(profile=profile, max_shaking_force=float(max_shaking_force))
         log = CycleLog(self.statuses)
-        requests = [cycle_message(pick, place, lift, object_mass) for pick, place in ends]
         cycles = len(requests)
-        sent_at = [self._now()]
+        belt = seen is not None
+
+        def wait_to_see(index):
+            if belt:
+                self.spin_until(lambda: self._now() >= seen[index],
+                                f'object {index + 1} to come into view',
+                                max(0.0, seen[index] - self._now()) + timeout)
+
+        def send(index):
+            wait_to_see(index)
+            sent_at.append(self._now())
+            self._cycle.publish(requests[index])
+
+        sent_at = []
+        wait_to_see(0)
+        sent_at.append(self._now())
         self.request_cycle(requests[0], log, timeout)
         sent_at[0] = log.sent
-        for request in requests[1:ahead]:
-            sent_at.append(self._now())
-            self._cycle.publish(request)
-        sent, moves, queued = min(ahead, cycles), 0, 0.0
+        for index in range(1, min(ahead, cycles)):
+            send(index)
+        sent, moves, queued, missed = min(ahead, cycles), 0, 0.0, []
         for index in range(cycles):
             answer = self.spin_until(lambda: log.read() and len(log.answers) > index
                                      and log.answers[index],
                                      f'the planner to answer cycle request {index + 1}', timeout)
-            if answer['message'] != Event.QUEUED:
+            if belt and answer['message'].startswith(f'{Event.REFUSED}: {Event.MISSED}'):
+                missed.append(answer['message'])
+            elif answer['message'] != Event.QUEUED:
                 raise CellError(f'cycle request {index + 1}: {answer["message"]}')
-            first, moves = moves, moves + int(answer[Key.MOVES])
-            self.spin_until(lambda: log.read() and len(log.executing) > first,
-                            f'{SIM} to start cycle request {index + 1}', timeout + queued)
-            queued = float(answer[Key.DURATION])
+            else:
+                first, moves = moves, moves + int(answer[Key.MOVES])
+                self.spin_until(lambda: log.read() and len(log.executing) > first,
+                                f'{SIM} to start cycle request {index + 1}', timeout + queued)
+                queued = float(answer[Key.DURATION])
             if sent < cycles:
-                sent_at.append(self._now())
-                self._cycle.publish(requests[sent])
+                send(sent)
                 sent += 1
             if progress is not None:
                 progress(index + 1, cycles, answer)
+        answers = [answer for answer in log.answers if answer['message'] == Event.QUEUED]
+        if not answers:
+            raise CellError(f'every request was refused: {missed[-1]}')
         self.spin_until(lambda: log.read() and len(log.done) >= moves
-                        and log.let_go(float(log.answers[-1][Key.RELEASE_TIME])),
+                        and log.let_go(float(answers[-1][Key.RELEASE_TIME])),
                         f'{SIM} to finish the moves of the last cycle requests and let go',
                         timeout + queued)
         self.spin_until(lambda: log.read() and all(trajectory in log.metrics
                                                    for trajectory, _ in log.executing),
                         f'{MONITOR} metrics of every move', timeout)
-        firsts = np.cumsum([0] + [int(answer[Key.MOVES]) for answer in log.answers[:-1]])
-        return CycleReport(profile, tuple(log.answers),
+        firsts = np.cumsum([0] + [int(answer[Key.MOVES]) for answer in answers[:-1]])
+        return CycleReport(profile, tuple(answers),
                            tuple(log.executing[first][1] for first in firsts),
                            tuple(log.metrics[trajectory] for trajectory, _ in log.executing),
                            tuple(log.object_changes),
-                           tuple(answered - asked for answered, asked
-                                 in zip(log.answer_stamps, sent_at)))
+                           tuple(answered - asked for answered, asked, answer
+                                 in zip(log.answer_stamps, sent_at, log.answers)
+                                 if answer['message'] == Event.QUEUED), tuple(missed))
 
     def _run(self, move, timeout, answer_timeout):
         """Send the goal and follow it; ``answer_timeout`` for the sim's and monitor's."""
@@ -419,6 +501,10 @@ def main(argv=None):
                       '+-(40, 60, 15) mm of the standard ones (or of --pick and --place)')
     parser.add_argument('--seed', type=int, default=0,
                         help='the random generator seed of --random-picks (default 0)')
+    parser.add_argument('--conveyor-speed', type=float, metavar='M/S',
+                        help='with --random-picks: the picks off a belt along y through the '
+                        'pick at this speed, each object anywhere across it (+-60 mm), as a '
+                        'camera sees them at the rate the robot sustains (profile com_arch)')
     add_cycle_arguments(parser)
     parser.add_argument('--profile', default='com_shaped', choices=PLANNER_PROFILES,
                         help='how the planner plans the cycles (default com_shaped)')
@@ -426,6 +512,9 @@ def main(argv=None):
                         help='cycle requests kept queued ahead of the one the sim runs '
                         f'(default {REQUESTS_AHEAD}; com_arch: 4)')
     args = parser.parse_args(remove_ros_args(argv)[1:])
+    if args.conveyor_speed is not None and (args.random_picks is None
+                                            or not args.conveyor_speed > 0.0):
+        parser.error('--conveyor-speed takes a speed > 0 m/s and --random-picks N')
     rclpy.init(args=support.with_default_namespace(argv))
     controller = CellController()
     try:
@@ -434,12 +523,22 @@ def main(argv=None):
             pick, place = standard_cycle(robot)
             pick = pick if args.pick is None else np.asarray(args.pick)
             place = place if args.place is None else np.asarray(args.place)
+
+            def progress(index, count, _):
+                print(f'cycle {index}/{count} started', flush=True)
+
+            if args.conveyor_speed is not None:
+                report = controller.play_belt_picks(
+                    args.random_picks, args.conveyor_speed, args.seed, args.lift,
+                    args.object_mass, args.profile, args.max_shaking_force, progress,
+                    ahead=args.ahead, ends=(pick, place))
+                print('\n'.join(report.lines() + report.belt_lines()))
+                return 0
             ends = [(pick, place)] * args.cycles if args.random_picks is None else \
                 random_requests(robot, args.random_picks, args.seed, (pick, place))
             report = controller.play_cycles(
                 ends, args.lift, args.object_mass, args.profile, args.max_shaking_force,
-                progress=lambda index, count, _: print(f'cycle {index}/{count} started',
-                                                       flush=True), ahead=args.ahead)
+                progress, ahead=args.ahead)
             print('\n'.join(report.lines()))
             return 0
         results = controller.play(paper_scenario(), progress=lambda *figures: print(

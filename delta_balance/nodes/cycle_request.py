@@ -6,7 +6,8 @@ A sensor_msgs/MultiDOFJointState in the base frame, whose ``joint_names`` are
 them (translation (0, 0, lift)), every rotation the identity, the object's weight as the
 pick's wrench (force.z = -object_mass g; an empty ``wrench`` means no object), and the
 pick's belt velocity as its twist (linear, horizontal; an empty ``twist`` or a zero one means
-a pick at rest).  The contract is in doc/cycles.md, "Cycles over the topics".
+a pick at rest), the pick's position then being the object's at ``header.stamp``.  The
+contract is in doc/cycles.md, "Cycles over the topics".
 """
 
 import math
@@ -15,6 +16,7 @@ from delta_balance import protocol
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import GRAVITY
 from geometry_msgs.msg import Transform, Twist, Wrench
+import numpy as np
 from sensor_msgs.msg import MultiDOFJointState
 
 STANDARD_GRAVITY = -float(GRAVITY[2])  # m/s^2: the object's weight over its mass
@@ -46,13 +48,13 @@ def cycle_message(pick, place, lift, object_mass=0.0, frame_id=protocol.BASE_FRA
 
 def read_cycle_message(message, frame_id):
     """
-    Return (pick, place, lift, object_mass) of a request in ``frame_id`` (m, m, m, kg).
+    Return (pick, place, lift, object_mass, belt) of a request in ``frame_id`` (m, kg, m/s).
 
-    Refuses (DeltaBalanceError) another frame, other entries, a value that is not finite, a
-    rotation, a wrench or a twist the contract has no use for, a lift that is not vertical,
-    and a belt velocity: a pick on a moving belt is not planned yet (issue 21), and planned
-    at rest it would go to where the object was at the stamp.  The planner refuses what is
-    out of reach and masses out of range.
+    ``belt`` is the pick's belt velocity (3,), None for a pick at rest.  Refuses
+    (DeltaBalanceError) another frame, other entries, a value that is not finite, a
+    rotation, a wrench or a twist the contract has no use for (a place on a belt among
+    them), a lift that is not vertical and a belt velocity that is not.  The planner refuses
+    what is out of reach, masses out of range and a belt too fast to ride.
     """
     if message.header.frame_id not in ('', frame_id):
         raise DeltaBalanceError(f'cycle frame {message.header.frame_id!r} is not {frame_id!r}')
@@ -95,12 +97,12 @@ def read_cycle_message(message, frame_id):
                 "only the pick's wrench force.z (= -object_mass g, N) is read; the other "
                 f'components must be 0: {components}')
         object_mass = -components[0][2] / STANDARD_GRAVITY
-    _check_twist(message.twist, len(names))
-    return points['pick'], points['place'], points['lift'][2], object_mass
+    belt = _belt_velocity(message.twist, len(names))
+    return points['pick'], points['place'], points['lift'][2], object_mass, belt
 
 
-def _check_twist(twists, entries):
-    """Refuse a twist but an empty one or a zero one: belt velocities are not planned yet."""
+def _belt_velocity(twists, entries):
+    """Return the pick's belt velocity (3,) of the request's twists, None at rest."""
     if len(twists) not in (0, entries):
         raise DeltaBalanceError(f'a cycle request has no twist or one per joint name; got '
                                 f'{len(twists)}')
@@ -117,7 +119,5 @@ def _check_twist(twists, entries):
         raise DeltaBalanceError("only the pick's twist linear x and y (the belt velocity, m/s) "
                                 f'are read; the other components must be 0: {components}')
     if components and any(components[0][:2]):
-        raise DeltaBalanceError(
-            f"the pick's belt velocity {list(components[0][:2])} m/s: picks from a moving "
-            'conveyor are not planned yet (issue 21); planned at rest, the tool would go to '
-            'where the object was at the stamp.  Send a zero or empty twist for a pick at rest')
+        return np.array([components[0][0], components[0][1], 0.0])
+    return None

@@ -354,14 +354,19 @@ class MonitorNode(Node):
         except DeltaBalanceError as error:  # joint states the robot cannot assemble
             self.get_logger().error(f'move {move.trajectory_id} not measured: {error}')
             return
-        level = DiagnosticStatus.WARN if move.interrupted else DiagnosticStatus.OK
+        level = DiagnosticStatus.WARN if move.interrupted or move.missed else DiagnosticStatus.OK
         self._metrics.publish(support.status_array(
             self.get_clock().now().to_msg(), Source.MONITOR, level, Event.MOVE, metrics.figures()))
-        self.get_logger().info(
+        picked = '' if math.isnan(move.pick_position_error) else (
+            f'; {"missed" if move.missed else "picked"} its object off the belt '
+            f'{1e3 * move.pick_position_error:.2f} mm and '
+            f'{1e3 * move.pick_velocity_error:.2f} mm/s from it')
+        (self.get_logger().warning if move.missed else self.get_logger().info)(
             f'move {move.trajectory_id} ({move.profile}, {move.payload:g} kg'
             f'{", interrupted" if move.interrupted else ""}): peak force '
             f'{metrics.peak_force:.1f} N (predicted {move.predicted_peak_force:.1f}), peak '
-            f'moment {metrics.peak_moment:.1f} N m (predicted {move.predicted_peak_moment:.1f})')
+            f'moment {metrics.peak_moment:.1f} N m (predicted {move.predicted_peak_moment:.1f})'
+            f'{picked}')
 
 
 def main(argv=None):

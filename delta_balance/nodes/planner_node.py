@@ -27,6 +27,7 @@ from delta_balance.model.description import check_payload, load_robot, RobotDesc
 from delta_balance.model.kinematics import forward_kinematics
 from delta_balance.nodes import parameters, support
 from delta_balance.nodes.cycle_request import read_cycle_message
+from delta_balance.planning.conveyor import check_belt_speed
 from delta_balance.planning.move import plan_move
 from delta_balance.planning.pick_place import CYCLE_ONLY_PROFILES, DWELL, PLANNER_PROFILES
 from delta_balance.planning.planner import PROFILES
@@ -220,10 +221,19 @@ class PlannerNode(Node):
         values = {Key.CYCLE_ID: self._cycle_count, Key.PROFILE: profile,
                   'max_shaking_force': budget, Key.PAYLOAD: self._payload}
         try:
-            pick, place, lift, object_mass = read_cycle_message(message,
-                                                                self._parameter('frame_id'))
+            pick, place, lift, object_mass, velocity = read_cycle_message(
+                message, self._parameter('frame_id'))
             values.update(pick=list(pick), place=list(place), lift=lift,
                           **{Key.OBJECT_MASS: object_mass})
+            belt = None
+            if velocity is not None:
+                stamp_ns = support.stamp_nanoseconds(message.header.stamp)
+                values[Key.BELT_VELOCITY] = velocity.tolist()
+                check_belt_speed(self.robot, pick, velocity)
+                if stamp_ns == 0:
+                    raise DeltaBalanceError('a pick on a belt is where its object is at the '
+                                            "request's header.stamp (the sim's time): give one")
+                belt = (velocity, stamp_ns)
             if budget <= 0.0:
                 raise DeltaBalanceError('cycles are planned to a shaking-force budget: set the '
                                         'parameter max_shaking_force (N) > 0')
@@ -234,7 +244,7 @@ class PlannerNode(Node):
             return
         self._plan_cycle(values, (start, pick, place, lift, object_mass, budget, profile,
                                   self._payload, self._parameter('dwell'),
-                                  self._parameter('sample_rate')))
+                                  self._parameter('sample_rate'), belt))
 
     def _plan_cycle(self, values, arguments, from_rest=False):
         """Plan a request (request_key's ``arguments``) to start where the chain says."""
@@ -270,7 +280,7 @@ class PlannerNode(Node):
             self._plan_cycle(values, arguments, from_rest=True)
             return
         values.update(**{Key.START_TIME: start_ns / support.NANOSECONDS,
-                         Key.DURATION: request.duration, Key.MOVES: len(request.moves),
+                         Key.DURATION: request.duration, Key.MOVES: len(request.trajectories),
                          Key.ATTACH_TIME: start_ns / support.NANOSECONDS + request.attach_time,
                          Key.RELEASE_TIME: start_ns / support.NANOSECONDS + request.release_time,
                          Key.PREDICTED_PEAK_FORCE: request.peak_shaking_force,
@@ -291,11 +301,10 @@ class PlannerNode(Node):
 
     def _publish_moves(self, request, start_ns, request_values):
         """Publish the request's moves, stamped, each followed by its status; and its object."""
-        for name, start, move in request.moves:
-            plan = move.plan
+        for name, start, plan, payload in request.trajectories:
             stamp_ns = start_ns + round(start * support.NANOSECONDS)
             values = {Key.CYCLE_ID: request_values[Key.CYCLE_ID], Key.MOVE: name,
-                      Key.PROFILE: plan.profile, Key.PAYLOAD: move.payload,
+                      Key.PROFILE: plan.profile, Key.PAYLOAD: payload,
                       Key.DURATION: plan.duration, Key.START_TIME: stamp_ns / support.NANOSECONDS,
                       'start': plan.platform_positions[0].tolist(),
                       'goal': plan.platform_positions[-1].tolist(),
@@ -305,9 +314,13 @@ class PlannerNode(Node):
             self._trajectories.publish(trajectory)
             values[Key.TRAJECTORY_DIGEST] = protocol.trajectory_digest(trajectory)
             self._publish_status(DiagnosticStatus.OK, Event.PLANNED, values)
-        # the gripper closes after the move to the pick and opens after the move to the place
+        # the gripper closes after the move to the pick and opens after the move to the place;
+        # on a belt it closes on the object where the request has it then, moving with it
+        closing = (request.attach_time, request.object_mass)
+        if request.grip is not None:
+            closing += (request.grip.platform_positions[0], request.grip.platform_velocities[0])
         self._object_schedule.publish(object_schedule_message(start_ns, (
-            (request.attach_time, request.object_mass), (request.release_time, 0.0))))
+            closing, (request.release_time, 0.0))))
 
     def _follow_cycles(self):
         """Forget cycles that have ended, or whose chain broke (the sim rejected a move)."""
@@ -447,10 +460,24 @@ def trajectory_message(plan):
 
 
 def object_schedule_message(start_ns, changes):
-    """Build the object schedule: kg held from each (s after ``start_ns``, kg) on."""
-    schedule = JointTrajectory(joint_names=[protocol.OBJECT_JOINT], points=[
-        JointTrajectoryPoint(positions=[float(mass)], time_from_start=support.duration_message(
-            round(time * support.NANOSECONDS))) for time, mass in changes])
+    """
+    Build the object schedule: kg held from each (s after ``start_ns``, kg) on.
+
+    A change may add where the object is then (m) and its velocity (m/s), an object on a
+    belt: the schedule then names protocol.OBJECT_POSITION_JOINTS too, zeros where not given.
+    """
+    moving = any(len(change) > 2 for change in changes)
+    names = [protocol.OBJECT_JOINT] + (list(protocol.OBJECT_POSITION_JOINTS) if moving else [])
+    points = []
+    for seconds, mass, *belt in changes:
+        position, velocity = belt if belt else (np.zeros(3), np.zeros(3))
+        point = JointTrajectoryPoint(positions=[float(mass)], time_from_start=(
+            support.duration_message(round(seconds * support.NANOSECONDS))))
+        if moving:
+            point.positions = [float(mass), *(float(value) for value in position)]
+            point.velocities = [0.0, *(float(value) for value in velocity)]
+        points.append(point)
+    schedule = JointTrajectory(joint_names=names, points=points)
     schedule.header.stamp = support.time_message(start_ns)
     return schedule
 

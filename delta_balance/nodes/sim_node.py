@@ -17,7 +17,8 @@ from delta_balance import protocol
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import (check_payload, GRAVITY, load_robot,
                                              RobotDescriptionError)
-from delta_balance.model.kinematics import inverse_kinematics
+from delta_balance.model.kinematics import (forward_kinematics, inverse_kinematics,
+                                            joint_jacobian, leg_geometry)
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import parameters, support
 from delta_balance.nodes.markers import marker_array
@@ -60,6 +61,9 @@ PARAMETERS = (
     parameters.Spec('start_tolerance', 0.05, 'largest gap, rad, between the first point of a '
                     'trajectory and the joints (a larger one is a jump and is refused)',
                     limits=(0.0, 1.0)),
+    parameters.Spec('pick_tolerance', 0.002, 'largest distance, m, from the tool to an object '
+                    'on a belt at which the gripper takes it as it closes (farther: missed, '
+                    'the object stays on the belt)', limits=(0.0, 1.0)),
 )
 
 
@@ -107,10 +111,14 @@ class SimNode(Node):
         self._queue = TrajectoryQueue(round(support.NANOSECONDS / self.rate))
         self._payload = 0.0  # kg, latched on payload_mass
         self._object_mass = 0.0  # kg, from the object schedule
-        self._object_changes = []  # (simulated ns, kg) of the schedule, in time order
+        # (simulated ns, kg, None or the belt's object (position m, velocity m/s) then) of the
+        # schedule, in time order
+        self._object_changes = []
         self._payload_changed = False
         self._hold = inverse_kinematics(self.robot, self.robot.home)
         self._positions = self._hold
+        self._velocities = np.zeros(3)  # rad/s, of the joints at the latest step
+        self._picked = {}  # the errors of the belt's object just taken, for its status
         self._latest = None  # (SimStep, stamp of its joint state, ns) of the latest step
         self._com_path = None  # planned CoM path of the latest accepted trajectory
         self._base_ns = self.get_clock().now().nanoseconds
@@ -151,16 +159,26 @@ class SimNode(Node):
         """Take the object's mass changes (kg from a stamp on); refuse a bad schedule whole."""
         start_ns = support.stamp_nanoseconds(message.header.stamp)
         try:
-            if list(message.joint_names) != [protocol.OBJECT_JOINT]:
-                raise TrajectoryError(f'an object schedule has the one joint name '
-                                      f'{protocol.OBJECT_JOINT!r}, not '
-                                      f'{list(message.joint_names)}')
+            names = list(message.joint_names)
+            belt = names == [protocol.OBJECT_JOINT, *protocol.OBJECT_POSITION_JOINTS]
+            if names != [protocol.OBJECT_JOINT] and not belt:
+                raise TrajectoryError(f'an object schedule has the joint name '
+                                      f'{protocol.OBJECT_JOINT!r}, or it and '
+                                      f'{list(protocol.OBJECT_POSITION_JOINTS)}, not {names}')
             changes = []
             for point in message.points:
-                mass = point.positions[0] if len(point.positions) == 1 else None
+                mass = point.positions[0] if len(point.positions) == len(names) else None
                 check_payload(self.robot, mass)
                 check_payload(self.robot, self._payload + mass)
-                changes.append((start_ns + support.stamp_nanoseconds(point.time_from_start), mass))
+                found = None
+                if belt:
+                    if len(point.velocities) != len(names) or not np.all(np.isfinite(
+                            np.r_[point.positions, point.velocities])):
+                        raise TrajectoryError(f'an object on a belt has {len(names)} finite '
+                                              'positions and velocities a point')
+                    found = (np.array(point.positions[1:]), np.array(point.velocities[1:]))
+                changes.append((start_ns + support.stamp_nanoseconds(point.time_from_start), mass,
+                                found))
         except (TrajectoryError, RobotDescriptionError) as error:
             self.get_logger().error(f'{protocol.OBJECT_SCHEDULE} refused: {error}')
             self._publish_status(DiagnosticStatus.ERROR, Event.REJECTED,
@@ -168,7 +186,7 @@ class SimNode(Node):
             return
         with self._lock:
             for change in changes:
-                bisect.insort(self._object_changes, change)
+                bisect.insort(self._object_changes, change, key=lambda change: change[0])
 
     def _on_trajectory(self, message):
         start_ns = support.stamp_nanoseconds(message.header.stamp)
@@ -221,16 +239,22 @@ class SimNode(Node):
     def _step(self, late):
         """One physics step: payload, command, state topics, and the move's bookkeeping."""
         step_start_ns = self.now_ns()
+        gripping = None
         with self._lock:
             while self._object_changes and self._object_changes[0][0] <= step_start_ns:
-                _, self._object_mass = self._object_changes.pop(0)
+                change_ns, mass, found = self._object_changes.pop(0)
+                if found is not None and mass > 0.0:  # taken or not once this step has run
+                    gripping = (change_ns, mass, found)
+                    continue
+                self._object_mass = mass
                 self._payload_changed = True
             payload = self._payload + self._object_mass if self._payload_changed else None
             self._payload_changed = False
         if payload is not None:
             self._sim.set_payload(payload)
             self._publish_status(DiagnosticStatus.OK, Event.CARRYING, payload=payload,
-                                 object_mass=self._object_mass)
+                                 object_mass=self._object_mass, **self._picked)
+            self._picked = {}
         command = (self._hold, np.zeros(3))
         step = self._queue.step(step_start_ns)
         if step is not None:
@@ -240,12 +264,34 @@ class SimNode(Node):
             self._track(step, desired, late)
         state = self._sim.step(*command)
         self._steps += 1
-        self._positions = state.joint_positions
+        self._positions, self._velocities = state.joint_positions, state.joint_velocities
         with self._lock:
             self._latest = (state, self.now_ns())
         if step is not None:
             step.execution.saturated |= bool(state.saturated.any())
+        if gripping is not None:
+            self._grip(*gripping)
         self._publish_state(state, step_start_ns)
+
+    def _grip(self, change_ns, mass, found):
+        """
+        Close the gripper on a belt's object: take it if the tool is within pick_tolerance.
+
+        Measured as the step that starts at the closing has run: the tool then where the
+        servo has taken it for that instant, and the object where the belt has.  The object
+        rides from the next step on; one missed stays on its belt.
+        """
+        position_error, velocity_error = self._pick_errors(
+            found, (self.now_ns() - change_ns) / support.NANOSECONDS)
+        errors = {Key.PICK_POSITION_ERROR: position_error, Key.PICK_VELOCITY_ERROR: velocity_error}
+        tolerance = self.get_parameter('pick_tolerance').value
+        if position_error > tolerance:
+            self.get_logger().warning(f'missed: the gripper closed {1e3 * position_error:.2f} mm '
+                                      f'from its object (pick_tolerance {1e3 * tolerance:g} mm)')
+            self._publish_status(DiagnosticStatus.WARN, Event.MISSED, **errors)
+            return
+        with self._lock:
+            self._object_mass, self._payload_changed, self._picked = mass, True, errors
 
     def _track(self, step, desired, late):
         """Tracking error of the state just measured; executing and done statuses."""
@@ -295,6 +341,20 @@ class SimNode(Node):
         self._wrench.publish(wrench)
         if self._clock_publisher is not None:
             self._clock_publisher.publish(Clock(clock=stamp))
+
+    def _pick_errors(self, found, since):
+        """
+        Return the tool's errors from a belt's object, m and m/s, as the gripper closes.
+
+        The object is at ``found`` (position, velocity) ``since`` s ago; the tool where the
+        latest step left it, in the base frame, and at its velocity then.
+        """
+        position, velocity = found
+        tool = forward_kinematics(self.robot, self._positions)
+        legs = leg_geometry(self.robot, tool, self._positions)
+        tool_velocity = np.linalg.solve(joint_jacobian(legs), self._velocities)
+        return (float(np.linalg.norm(tool - (position + since * velocity))),
+                float(np.linalg.norm(tool_velocity - velocity)))
 
     def _publish_markers(self):
         """

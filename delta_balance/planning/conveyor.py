@@ -16,7 +16,8 @@ with a target velocity runs, the frame left to settle while the tool rides.
 from dataclasses import replace
 
 from delta_balance.model.description import check_payload
-from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
+from delta_balance.model.kinematics import (inverse_kinematics, joint_rates, leg_geometry,
+                                            UnreachableError)
 from delta_balance.planning.arch import belt_velocity, make_arch
 from delta_balance.planning.pick_place import (CLEARANCE, Cycle, DWELL, frame_force, FRAME_ROWS,
                                                pick_place_timeline, PickPlace, plan_arch,
@@ -24,6 +25,7 @@ from delta_balance.planning.pick_place import (CLEARANCE, Cycle, DWELL, frame_fo
                                                within_frame_budget)
 from delta_balance.planning.planner import plan_platform_path
 from delta_balance.planning.sampling import as_point, as_positive, PlanningError, sample_times
+from delta_balance.planning.shaped_arch import keep_latest
 import numpy as np
 
 INTERCEPT_MARGIN = 0.01
@@ -33,10 +35,10 @@ its start for what it is shorter: a guess a little short would otherwise plan it
 """
 MAX_AIMS = 4
 """Arches aimed at a moving object, each at the last one's duration, before it is refused."""
-ENTRY_MARGIN = 0.1
+COLUMN_MARGIN = 0.1
 """
-s after an object comes into reach that it is met at the earliest (and ``clearance`` in): the
-arch's set-down follows it in its column, back to where it was some 50 ms before.
+s an object is in reach before the tool meets it and after the tool leaves it, at the least
+(and ``clearance`` in): the arches' columns follow it, some 50 ms each way.
 """
 WINDOW_HORIZON = 10.0
 """s after the request's start over which the object's way out of reach is looked for."""
@@ -122,6 +124,34 @@ def from_the_place(cycle, periods=1):
             for period in range(periods) for stage in order if stage.plan is not None]
 
 
+BELT_WIDTH = 0.12
+"""m across the belt over which a camera finds its objects, about the belt's line."""
+
+
+def belt_objects(count, seed, pick, velocity, spacing, look, first=0.0):
+    """
+    Return ``count`` objects of a belt as a camera sees them: (seen at s, position m) each.
+
+    The belt runs at ``velocity`` (m/s) through ``pick``; object k crosses the line across
+    the belt at ``pick`` at ``first`` + k ``spacing`` s, uniformly anywhere across the belt
+    (BELT_WIDTH), and the camera sees it ``look`` s before, upstream.  The same ``seed``
+    draws the same objects.
+    """
+    velocity = belt_velocity('belt velocity', velocity)
+    speed = float(np.linalg.norm(velocity))
+    if speed == 0.0:
+        raise PlanningError('a belt at rest brings no objects')
+    across = np.cross([0.0, 0.0, 1.0], velocity / speed)
+    offsets = np.random.default_rng(seed).uniform(-0.5, 0.5, count) * BELT_WIDTH
+    crossings = first + spacing * np.arange(count)
+    return [(float(crossing - look), np.asarray(pick, dtype=float) + offset * across
+             - look * velocity) for crossing, offset in zip(crossings, offsets)]
+
+
+_LAST_ARRIVALS = {}
+"""The duration of the last arch onto a belt by row and payload: the next one's guess."""
+
+
 def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
                          max_shaking_force, row='com_arch', payload=0.0, dwell=DWELL,
                          rate=1000.0, clearance=CLEARANCE, ringing=None, guess=None):
@@ -131,17 +161,19 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
     The robot is at rest at ``start`` and the object at ``pick`` at the request's start
     (t = 0).  The arch to it (``row``, of pick_place.BELT_ROWS) meets it at t_p = lead + T,
     T its duration to where the object is at t_p: aimed INTERCEPT_MARGIN past a guess of T
-    (``guess`` s; default, the arch to where the object is at 0), it waits lead >= 0 first,
+    (``guess`` s; default, the last such arch's by ``row`` with ``payload``, else the arch
+    to where the object is at 0), it waits lead >= 0 first,
     and one that comes out longer is aimed again at its own duration.  An object not yet in
-    reach (a camera sees it upstream) is met ENTRY_MARGIN after it is, and ``clearance`` in
+    reach (a camera sees it upstream) is met COLUMN_MARGIN after it is, and ``clearance`` in
     (com_arch's column about it).  The tool rides with
     the object while the frame settles and the gripper closes, then carries it to the
     static ``place``; ``payload``, ``ringing`` and the budget as in plan_pick_place.
-    Refuses ``missed: ...`` where the ride would leave the robot's reach, saying when the
-    object leaves it.
+    Refuses a belt faster than the joints can ride with at the pick, and ``missed: ...``
+    where the ride would leave the robot's reach, saying when the object leaves it.
     """
     velocity = belt_velocity('belt velocity', velocity)
     start, pick = as_point('start', start), as_point('pick', pick)
+    check_belt_speed(robot, pick, velocity)
     force = as_positive('max_shaking_force', max_shaking_force)
     dwell = as_positive('dwell', dwell)
     options = {'row': row, 'rate': rate, 'clearance': as_positive('clearance', clearance)}
@@ -150,10 +182,12 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
 
     entry = _entry_time(robot, pick, velocity)
     if entry > 0.0:
-        entry += ENTRY_MARGIN + options['clearance'] / np.linalg.norm(velocity)
+        entry += COLUMN_MARGIN + options['clearance'] / np.linalg.norm(velocity)
+
+    key = (row, round(float(payload), 6))
 
     def request_at(budget):
-        aim, to_pick = guess, None
+        aim, to_pick = _LAST_ARRIVALS.get(key) if guess is None else guess, None
         for _ in range(MAX_AIMS):
             target = max(entry, 0.0 if aim is None else aim * (1.0 + INTERCEPT_MARGIN))
             meet = pick + target * velocity
@@ -170,11 +204,13 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
             raise PlanningError(f'the arch onto the object on the belt, aimed {MAX_AIMS} '
                                 f'times, came out longer each time: last {aim:.4f} s')
         settle = to_pick.settling.time
-        _check_in_reach(robot, pick, velocity, entry, target, target + settle + dwell)
+        _check_in_reach(robot, pick, velocity, entry, target, target + settle + dwell
+                        + COLUMN_MARGIN)
         wait = riding_plan(robot, meet, velocity, settle, payload, rate) if settle > 0 else None
         grip = riding_plan(robot, meet + settle * velocity, velocity, dwell,
                            payload + object_mass, rate)
         lead = target - to_pick.motion_time
+        keep_latest(_LAST_ARRIVALS, key, to_pick.motion_time)
         rides = [(lead, to_pick.plan)] + [(target + ride_start, plan) for ride_start, plan in
                                           ((0.0, wait), (settle, grip)) if plan is not None]
         into_place = None if frame is None else ringing_after(
@@ -190,6 +226,27 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
             frame, *pick_place_timeline(request, 1 if on_frame else 2), ringing))
 
     return within_frame_budget(request_at, force, on_frame)
+
+
+def check_belt_speed(robot, pick, velocity):
+    """
+    Refuse a belt whose ride at ``pick`` (m) needs a joint faster than its velocity_max.
+
+    Out of reach there, nothing is refused: the object's window in reach is checked apart.
+    """
+    pick, velocity = as_point('pick', pick), belt_velocity('belt velocity', velocity)
+    try:
+        alpha = inverse_kinematics(robot, pick[None])
+    except UnreachableError:
+        return  # out of reach here: the object's window says when it is in reach
+    legs = leg_geometry(robot, pick[None], alpha)
+    rates = np.abs(joint_rates(legs, velocity[None], np.zeros((1, 3)))[0][0])
+    joint = int(np.argmax(rates))
+    if rates[joint] > robot.velocity_max:
+        raise PlanningError(
+            f'the belt at {velocity.tolist()} m/s is too fast to ride with: at '
+            f'{np.round(pick, 4).tolist()} m {robot.joint_names[joint]} would turn at '
+            f'{rates[joint]:.2f} rad/s, above joints.velocity_max = {robot.velocity_max:g} rad/s')
 
 
 def _check_in_reach(robot, pick, velocity, since, first, last):

@@ -504,6 +504,20 @@ class PickPlace:
         return tuple(move for move in moves if move[2] is not None)
 
     @property
+    def trajectories(self):
+        """
+        Return (name, start, Plan, payload) of each trajectory for the robot, in order.
+
+        Each move at rest to rest; on a belt the arch onto the object, the rides and the
+        carry as one, since they meet moving.
+        """
+        if self.grip is None:
+            return tuple((name, start, move.plan, move.payload)
+                         for name, start, move in self.moves)
+        return (('to pick and place', self.lead,
+                 join_plans([plan for _, plan in self.timed_plans]), self.to_pick.payload),)
+
+    @property
     def timed_plans(self):
         """Return (start, Plan) of the moves and the rides on a belt, in order."""
         rides = (() if self.wait is None else ((self.attach_time - self.wait.duration,

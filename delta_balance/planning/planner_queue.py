@@ -15,6 +15,7 @@ import threading
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.frame_response import FrameState, free_force_bound, free_response
 from delta_balance.model.mass_model import PointMasses
+from delta_balance.planning.conveyor import plan_belt_pick_place
 from delta_balance.planning.pick_place import (frame_force, FRAME_ROWS, pick_place_timeline,
                                                plan_pick_place)
 from delta_balance.planning.shaped_arch import FRAME_MARGIN
@@ -185,7 +186,8 @@ class CycleChain:
         self.cycle_end = None  # (stamp ns, platform position) where the queued cycles end
         self._last_cycle_end = None  # platform position where the last cycles ended
         self._frame_end = None  # (stamp ns, FrameState) of the frame as the last cycle ended
-        self._planning_times = {}  # profile: the last PLANNING_TIMES_KEPT plans' times, s
+        # profile: (time s, whether the profile's first) of its last PLANNING_TIMES_KEPT plans
+        self._planning_times = {}
 
     def follow_sim(self, event, trajectory_id, reason):
         """
@@ -239,37 +241,55 @@ class CycleChain:
 
     def took(self, profile, seconds):
         """Note that a request of ``profile`` took ``seconds`` to plan (not from a cache)."""
+        first = profile not in self._planning_times
         self._planning_times.setdefault(profile, deque(maxlen=PLANNING_TIMES_KEPT)).append(
-            seconds)
+            (seconds, first))
 
-    def allowance(self, profile):
-        """Return the time, s, that a request of ``profile`` is allowed for its planning."""
-        return max(PLANNING_ALLOWANCE,
-                   ALLOWANCE_FACTOR * min(self._planning_times.get(profile, [0.0])))
+    def allowance(self, profile, warm=False):
+        """
+        Return the time, s, that a request of ``profile`` is allowed for its planning.
+
+        ``warm``: as its plans take with their caches warm, its first plan left out.
+        """
+        times = [seconds for seconds, first in self._planning_times.get(profile, ())
+                 if not (warm and first)]
+        return max(PLANNING_ALLOWANCE, ALLOWANCE_FACTOR * min(times, default=0.0))
 
     def request_key(self, start, pick, place, lift, object_mass, budget, profile, payload,
-                    dwell, rate, from_rest=False):
+                    dwell, rate, belt=None, from_rest=False):
         """
         Return the stamp a request is planned to start at, ns, and its plan's key.
 
         Planned on the ringing the frame will have at its start: the chain's end, or a start
         far enough ahead for the planning, unless the frame has come to rest; ``from_rest``:
-        planned to start once the frame is at rest.  The key is what :func:`plan_request`
-        takes, rounded so that a repeated request is the same.
+        planned to start once the frame is at rest.  A pick on a belt, ``belt`` = (velocity
+        m/s, stamp ns), is where the object is at the stamp: the key has it where it is at
+        the start, which leaves the planning its warm allowance (:meth:`queue` holds it to
+        that start).  The key is what :func:`plan_request` takes, rounded so that a repeated
+        request is the same.
         """
         earliest = self._now_ns() + round(CYCLE_LEAD * NANOSECONDS)
         end_ns = 0 if self.cycle_end is None else self.cycle_end[0]
         start_ns = max(end_ns, earliest)
+        if belt is not None:  # it starts as planned or not at all: its object moves on
+            start_ns = max(start_ns, earliest + round(self.allowance(profile, warm=True)
+                                                      * NANOSECONDS))
         ringing = None
         if from_rest:
             start_ns = self.rest_ns(start_ns, budget, payload)
         elif profile in FRAME_ROWS:
-            allowed_ns = earliest + round(self.allowance(profile) * NANOSECONDS)
+            allowed_ns = earliest + round(self.allowance(profile, warm=belt is not None)
+                                          * NANOSECONDS)
             if end_ns < allowed_ns and self.ringing_at(start_ns, budget, payload) is not None:
-                start_ns = allowed_ns
+                start_ns = max(start_ns, allowed_ns)
             ringing = ringing_key(self.ringing_at(start_ns, budget, payload))
+        velocity = None
+        if belt is not None:
+            velocity, stamp_ns = belt
+            pick = tuple(np.round(pick + velocity * (start_ns - stamp_ns) / NANOSECONDS, 12))
+            velocity = tuple(velocity)
         return start_ns, (tuple(np.round(start, 12)), pick, place, lift, object_mass, budget,
-                          profile, payload, dwell, rate, ringing)
+                          profile, payload, dwell, rate, velocity, ringing)
 
     def queue(self, request, planned_ns, budget, payload, profile=None):
         """
@@ -283,17 +303,23 @@ class CycleChain:
         the profile's allowance and ANSWER_LAG after it could have started.  One planned on
         the ringing at a start it missed (or left) meets another ringing: if that pushes the
         frame over the budget, MissedStart is raised and nothing is queued (plan it again
-        from rest: :meth:`request_key`).  Also return the frame force it is predicted to make
-        from the ringing at its start.
+        from rest: :meth:`request_key`).  One on a belt starts as planned or MissedStart is
+        raised: its object moves on meanwhile.  Also return the frame force it is predicted
+        to make from the ringing at its start.
         """
         self.forget_ended()  # planning may have taken a while
         end_ns = self.cycle_end[0] if self.cycle_end is not None else 0
         ready_ns = max(end_ns, self._now_ns() + round(CYCLE_LEAD * NANOSECONDS))
         start_ns = max(ready_ns, planned_ns)
-        if request.ringing is None and start_ns > ready_ns:
+        on_belt = request.grip is not None
+        if on_belt and start_ns != planned_ns:
+            raise MissedStart(f'planned to meet its object on the belt from '
+                              f'{planned_ns / NANOSECONDS:.3f} s, it could start at '
+                              f'{start_ns / NANOSECONDS:.3f} s only')
+        if not on_belt and request.ringing is None and start_ns > ready_ns:
             # planned from rest: it starts as soon as the frame is
             start_ns = min(start_ns, self.rest_ns(ready_ns, budget, payload))
-        if self.cycle_end is None and profile in FRAME_ROWS:
+        if self.cycle_end is None and profile in FRAME_ROWS and not on_belt:
             # so that the next request follows it (one planned on the ringing meets another)
             start_ns = max(start_ns, ready_ns + round(
                 (self.allowance(profile) + ANSWER_LAG - request.duration) * NANOSECONDS))
@@ -357,10 +383,13 @@ class CycleChain:
 
 def plan_request(robot, start, *request):
     """Plan a pick and place from its key (:meth:`CycleChain.request_key`'s)."""
-    *request, ringing = request
+    *request, belt, ringing = request
     ringing = None if ringing is None else FrameState(
         np.array(ringing[0]), np.array(ringing[1]) * RINGING_RATE)
-    return plan_pick_place(robot, start, *request, ringing=ringing)
+    if belt is None:
+        return plan_pick_place(robot, start, *request, ringing=ringing)
+    pick, *rest = request
+    return plan_belt_pick_place(robot, start, pick, belt, *rest, ringing=ringing)
 
 
 def ringing_key(state):
