@@ -8,8 +8,10 @@ the sim's ``accepted`` and ``done`` and the monitor's metrics of that trajectory
 the table.  With ``--cycles N`` it asks instead for N pick and places between two points,
 with ``--random-picks N`` for N, each with a new pick and place as a vision-fed cell asks,
 two requests kept ahead of the one the sim runs, and prints the cycle time, the planner's
-answer times, the gaps and the frame's figures.  Run it with ``ros2 run delta_balance
-cell_controller`` next to the three nodes.
+answer times, the gaps and the frame's figures; with ``--conveyor-speed V`` too, the N picks
+come off a belt as a camera sees them, and it prints the picks per minute, the missed picks
+and the pick errors.  Run it with ``ros2 run delta_balance cell_controller`` next to the
+three nodes.
 """
 
 import argparse

@@ -9,8 +9,11 @@ place.  In the steady cycle every object is met at the same point: the camera's 
 come one a cycle.  The riding tool's CoM is not exactly at constant velocity: its small
 force counts in the force on the frame like every move's.
 
-The anchor row ``ruckig_conveyor`` (jerk_limited.ruckig_conveyor_arch) is what a controller
-with a target velocity runs, the frame left to settle while the tool rides.
+The anchor rows ``ruckig_conveyor`` and ``ruckig_ei_conveyor`` (shaped_rows) are what a
+controller with a target velocity runs, the frame left to settle while the tool rides.
+
+A cell's new pick off a belt (:func:`plan_belt_pick_place`) meets the object where the belt
+brings it; :func:`belt_objects` draws a camera's objects for a cell controller.
 """
 
 from dataclasses import replace
@@ -44,8 +47,6 @@ WINDOW_HORIZON = 10.0
 """s after the request's start over which the object's way out of reach is looked for."""
 WINDOW_RESOLUTION = 1e-3
 """s: how closely the instant the object leaves the reach is found."""
-
-
 RIDING = 'riding'
 """The profile of the Plans of the tool riding with an object on a belt."""
 
