@@ -104,12 +104,13 @@ class Rig(Node):
         publisher.publish(support.status_array(stamp_of(stamp), name, level, message, values))
         self.count(publisher)
 
-    def play_move(self, plan, trajectory_id, wrench, joints):
+    def play_move(self, plan, trajectory_id, wrench, joints, halfway=None):
         """
         Play a move as the sim and the planner: accepted, executing, samples, done.
 
         The planner's status of its trajectory comes after the sim's ``accepted``, as it
-        may, since the planner publishes it after the trajectory.
+        may, since the planner publishes it after the trajectory.  ``halfway`` (message,
+        level, values) is a sim status halfway through the move's samples.
         """
         digest = f'{trajectory_id:016x}'  # its trajectory, as protocol.trajectory_digest names it
         self.publish_status(self.sim_status, START - 0.5, 'delta_balance/sim', 'accepted',
@@ -125,7 +126,13 @@ class Rig(Node):
         self.publish_samples(wrench, joints, range(rest))
         self.publish_status(self.sim_status, START, 'delta_balance/sim', 'executing',
                             trajectory_id=trajectory_id, trajectory_digest=digest)
-        self.publish_samples(wrench, joints, range(rest, len(wrench.stamp)))
+        middle = (rest + len(wrench.stamp)) // 2
+        self.publish_samples(wrench, joints, range(rest, middle))
+        if halfway is not None:
+            message, level, values = halfway
+            self.publish_status(self.sim_status, float(wrench.stamp[middle]),
+                                'delta_balance/sim', message, level, **values)
+        self.publish_samples(wrench, joints, range(middle, len(wrench.stamp)))
         self.publish_status(self.sim_status, START + plan.duration, 'delta_balance/sim',
                             'done', trajectory_id=trajectory_id, trajectory_digest=digest)
 

@@ -108,6 +108,27 @@ def test_the_metrics_of_a_known_shaking_and_the_bag_that_holds_it(
          if key not in ('level', 'message')} for array in rig.metrics]
 
 
+def test_a_move_whose_gripper_missed_its_belt_s_object_is_measured_at_warn(
+        rclpy_context, rig, tmp_path, paper_plan):
+    """The sim's missed status during a move: the move's metrics carry it, at WARN."""
+    monitor = MonitorNode(context=rclpy_context, parameter_overrides=[
+        Parameter('bag_path', value=str(tmp_path / 'b'))])
+    rig.spinner.add_node(monitor)
+    rig.wait_for_monitor()
+    rig.payload.publish(Float64(data=0.0))
+    rig.count(rig.payload)
+    wrench, joints = force_plate(paper_plan)
+    rig.play_move(paper_plan, 1, wrench, joints, halfway=(
+        'missed', DiagnosticStatus.WARN, {'pick_position_error': 0.0041,
+                                          'pick_velocity_error': 0.0002}))
+    rig.spin_until(lambda: rig.metrics, 'the metrics of the move')
+    metrics = metrics_of(rig.metrics[0])
+    assert metrics['level'] == DiagnosticStatus.WARN and metrics['missed'] == 'true'
+    assert (float(metrics['pick_position_error']), float(metrics['pick_velocity_error'])) \
+        == (0.0041, 0.0002)
+    assert metrics['interrupted'] == 'false'
+
+
 @pytest.mark.parametrize('signal_number', [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_mid_stream_leaves_a_readable_bag_with_all_it_received(
         rig, ros_env, tmp_path, robot, paper_plan, signal_number):

@@ -361,12 +361,15 @@ class MonitorNode(Node):
             f'; {"missed" if move.missed else "picked"} its object off the belt '
             f'{1e3 * move.pick_position_error:.2f} mm and '
             f'{1e3 * move.pick_velocity_error:.2f} mm/s from it')
-        (self.get_logger().warning if move.missed else self.get_logger().info)(
-            f'move {move.trajectory_id} ({move.profile}, {move.payload:g} kg'
-            f'{", interrupted" if move.interrupted else ""}): peak force '
-            f'{metrics.peak_force:.1f} N (predicted {move.predicted_peak_force:.1f}), peak '
-            f'moment {metrics.peak_moment:.1f} N m (predicted {move.predicted_peak_moment:.1f})'
-            f'{picked}')
+        text = (f'move {move.trajectory_id} ({move.profile}, {move.payload:g} kg'
+                f'{", interrupted" if move.interrupted else ""}): peak force '
+                f'{metrics.peak_force:.1f} N (predicted {move.predicted_peak_force:.1f}), peak '
+                f'moment {metrics.peak_moment:.1f} N m (predicted '
+                f'{move.predicted_peak_moment:.1f}){picked}')
+        if move.missed:  # rclpy keeps one severity per call site
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
 
 
 def main(argv=None):
