@@ -29,6 +29,10 @@ IN_FLIGHT_GRACE = 5.0
 # s from planning a cycle request to its first move's stamp, at the earliest: time for the
 # trajectory to reach the sim, so that the stamp holds.
 CYCLE_LEAD = 0.1
+# s at the least between planning a request to pick off a belt and its first move's stamp:
+# a move that starts late meets its object late.  On a loaded machine the sim's time runs in
+# bursts as it catches up, and its joint states reach the planner late: 0.1 s was overtaken.
+BELT_LEAD = 0.3
 # s ahead of now at the least that a request is planned to start at when the frame still
 # rings (an idle robot, or queued moves about to end): it is planned on the ringing at its
 # start, so that start must come after the planning.
@@ -272,8 +276,8 @@ class CycleChain:
         end_ns = 0 if self.cycle_end is None else self.cycle_end[0]
         start_ns = max(end_ns, earliest)
         if belt is not None:  # it starts as planned or not at all: its object moves on
-            start_ns = max(start_ns, earliest + round(self.allowance(profile, warm=True)
-                                                      * NANOSECONDS))
+            start_ns = max(start_ns, self._now_ns() + round(
+                (BELT_LEAD + self.allowance(profile, warm=True)) * NANOSECONDS))
         ringing = None
         if from_rest:
             start_ns = self.rest_ns(start_ns, budget, payload)
@@ -303,15 +307,16 @@ class CycleChain:
         the profile's allowance and ANSWER_LAG after it could have started.  One planned on
         the ringing at a start it missed (or left) meets another ringing: if that pushes the
         frame over the budget, MissedStart is raised and nothing is queued (plan it again
-        from rest: :meth:`request_key`).  One on a belt starts as planned or MissedStart is
-        raised: its object moves on meanwhile.  Also return the frame force it is predicted
-        to make from the ringing at its start.
+        from rest: :meth:`request_key`).  One on a belt starts as planned, BELT_LEAD ahead at
+        least, or MissedStart is raised: its object moves on meanwhile.  Also return the
+        frame force it is predicted to make from the ringing at its start.
         """
         self.forget_ended()  # planning may have taken a while
         end_ns = self.cycle_end[0] if self.cycle_end is not None else 0
-        ready_ns = max(end_ns, self._now_ns() + round(CYCLE_LEAD * NANOSECONDS))
-        start_ns = max(ready_ns, planned_ns)
         on_belt = request.grip is not None
+        ready_ns = max(end_ns, self._now_ns() + round((BELT_LEAD if on_belt else CYCLE_LEAD)
+                                                      * NANOSECONDS))
+        start_ns = max(ready_ns, planned_ns)
         if on_belt and start_ns != planned_ns:
             raise MissedStart(f'planned to meet its object on the belt from '
                               f'{planned_ns / NANOSECONDS:.3f} s, it could start at '
