@@ -41,14 +41,20 @@ def shifted(wrench, seconds):
                         wrench.moment)
 
 
-def test_the_metrics_of_a_known_shaking_and_the_bag_that_holds_it(
-        rclpy_context, rig, tmp_path, robot, paper_plan):
+def start_monitor(rclpy_context, rig, tmp_path):
+    """Start a monitor in this process, bagging under ``tmp_path``, heard with 0 kg."""
     monitor = MonitorNode(context=rclpy_context, parameter_overrides=[
         Parameter('bag_path', value=str(tmp_path / 'b'))])
     rig.spinner.add_node(monitor)
     rig.wait_for_monitor()
     rig.payload.publish(Float64(data=0.0))
     rig.count(rig.payload)
+    return monitor
+
+
+def test_the_metrics_of_a_known_shaking_and_the_bag_that_holds_it(
+        rclpy_context, rig, tmp_path, robot, paper_plan):
+    monitor = start_monitor(rclpy_context, rig, tmp_path)
     wrench, joints = force_plate(paper_plan)
     rig.play_move(paper_plan, 1, wrench, joints)
     rig.spin_until(lambda: rig.metrics, 'the metrics of the move')
@@ -111,12 +117,7 @@ def test_the_metrics_of_a_known_shaking_and_the_bag_that_holds_it(
 def test_a_move_whose_gripper_missed_its_belt_s_object_is_measured_at_warn(
         rclpy_context, rig, tmp_path, paper_plan):
     """The sim's missed status during a move: the move's metrics carry it, at WARN."""
-    monitor = MonitorNode(context=rclpy_context, parameter_overrides=[
-        Parameter('bag_path', value=str(tmp_path / 'b'))])
-    rig.spinner.add_node(monitor)
-    rig.wait_for_monitor()
-    rig.payload.publish(Float64(data=0.0))
-    rig.count(rig.payload)
+    start_monitor(rclpy_context, rig, tmp_path)
     wrench, joints = force_plate(paper_plan)
     rig.play_move(paper_plan, 1, wrench, joints, halfway=(
         'missed', DiagnosticStatus.WARN, {'pick_position_error': 0.0041,
