@@ -59,6 +59,25 @@ def riding_plan(robot, start, velocity, duration, payload, rate=1000.0):
                               RIDING)
 
 
+def ride(robot, meet, velocity, settle, dwell, payload, object_mass, rate):
+    """
+    Return the Plans of the tool riding with its object from ``meet`` (m): (wait, grip).
+
+    ``wait`` (None if ``settle`` is 0) while the frame settles, with ``payload`` kg;
+    ``grip`` over the ``dwell`` as the gripper closes, the object's ``object_mass`` kg on.
+    """
+    wait = riding_plan(robot, meet, velocity, settle, payload, rate) if settle > 0 else None
+    return wait, riding_plan(robot, meet + settle * velocity, velocity, dwell,
+                             payload + object_mass, rate)
+
+
+def _arch_and_rides(arch_start, arch, settle, wait, grip):
+    """Return (start s, Plan) of an arch from ``arch_start`` s and of the rides after it."""
+    meet = arch_start + arch.duration
+    return [(arch_start, arch)] + ([] if wait is None else [(meet, wait)]) + \
+        [(meet + settle, grip)]
+
+
 def plan_conveyor_cycle(robot, pick, place, lift, object_mass, max_shaking_force, velocity,
                         row='com_arch', dwell=DWELL, rate=1000.0, clearance=CLEARANCE):
     """
@@ -84,14 +103,11 @@ def plan_conveyor_cycle(robot, pick, place, lift, object_mass, max_shaking_force
             back = plan_arch(robot, back_arch, 0.0, budget, **options,
                              ringing=into_back if on_frame else None)
             settle = back.settling.time
-            wait = riding_plan(robot, pick, velocity, settle, 0.0, rate) if settle > 0 else None
-            grip = riding_plan(robot, pick + settle * velocity, velocity, dwell, object_mass,
-                               rate)
+            wait, grip = ride(robot, pick, velocity, settle, dwell, 0.0, object_mass, rate)
             leave = grip.platform_positions[-1]
-            rides = [(0.0, back.plan)] + [(back.motion_time + start, plan) for start, plan in
-                                          ((0.0, wait), (settle, grip)) if plan is not None]
             into_carry = None if frame is None else ringing_after(
-                frame, rides, back.motion_time + settle + dwell, into_back)
+                frame, _arch_and_rides(0.0, back.plan, settle, wait, grip),
+                back.motion_time + settle + dwell, into_back)
             carry = plan_arch(robot, make_arch(robot, leave, place, lift, velocity, None),
                               object_mass, budget, **options,
                               ringing=into_carry if on_frame else None)
@@ -163,12 +179,12 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
     (t = 0).  The arch to it (``row``, of pick_place.BELT_ROWS) meets it at t_p = lead + T,
     T its duration to where the object is at t_p: aimed INTERCEPT_MARGIN past a guess of T
     (``guess`` s; default, the last such arch's by ``row`` with ``payload``, else the arch
-    to where the object is at 0), it waits lead >= 0 first,
-    and one that comes out longer is aimed again at its own duration.  An object not yet in
-    reach (a camera sees it upstream) is met COLUMN_MARGIN after it is, and ``clearance`` in
-    (com_arch's column about it).  The tool rides with
-    the object while the frame settles and the gripper closes, then carries it to the
-    static ``place``; ``payload``, ``ringing`` and the budget as in plan_pick_place.
+    to where the object is at 0), it waits lead >= 0 first, and one that comes out longer
+    is aimed again at its own duration.  An object not yet in reach (a camera sees it
+    upstream) is met COLUMN_MARGIN after it is, and ``clearance`` in (com_arch's column
+    about it).  The tool rides with the object while the frame settles and the gripper
+    closes (:func:`ride`), then carries it to the static ``place``; ``payload``,
+    ``ringing`` and the budget as in plan_pick_place.
     Refuses a belt faster than the joints can ride with at the pick, and ``missed: ...``
     where the ride would leave the robot's reach, saying when the object leaves it.
     """
@@ -207,15 +223,12 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
         settle = to_pick.settling.time
         _check_in_reach(robot, pick, velocity, entry, target, target + settle + dwell
                         + COLUMN_MARGIN)
-        wait = riding_plan(robot, meet, velocity, settle, payload, rate) if settle > 0 else None
-        grip = riding_plan(robot, meet + settle * velocity, velocity, dwell,
-                           payload + object_mass, rate)
+        wait, grip = ride(robot, meet, velocity, settle, dwell, payload, object_mass, rate)
         lead = target - to_pick.motion_time
         keep_latest(_LAST_ARRIVALS, key, to_pick.motion_time)
-        rides = [(lead, to_pick.plan)] + [(target + ride_start, plan) for ride_start, plan in
-                                          ((0.0, wait), (settle, grip)) if plan is not None]
         into_place = None if frame is None else ringing_after(
-            frame, rides, target + settle + dwell, ringing)
+            frame, _arch_and_rides(lead, to_pick.plan, settle, wait, grip),
+            target + settle + dwell, ringing)
         to_place = plan_arch(robot, make_arch(robot, grip.platform_positions[-1], place, lift,
                                               velocity, None), payload + object_mass, budget,
                              **options, ringing=into_place if on_frame else None)
