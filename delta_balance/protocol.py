@@ -112,6 +112,8 @@ class Key:
     PICK_POSITION_ERROR = 'pick_position_error'
     PICK_VELOCITY_ERROR = 'pick_velocity_error'
     MISSED = 'missed'  # the monitor's, of a move whose gripper closed beside its object
+    # s after a belt move's start, when its tool meets the object (planner)
+    PICK_TIME = 'pick_time'
     RIGID_BUDGET = 'rigid_budget'  # N: the budget on a rigid base that keeps the frame's force
     FRAME_FORCE = 'frame_force'    # N: peak force on the compliant frame (prefixed predicted_)
     # The frame's figures of a move, worst over modes (m, s), and each mode's residual (m):
@@ -119,6 +121,7 @@ class Key:
     FRAME_WORST_RESIDUAL_AMPLITUDE = 'frame_worst_residual_amplitude'  # over f (1 -+ u) too
     FRAME_SETTLING_TIME = 'frame_settling_time'
     FRAME_MODE_RESIDUALS = 'frame_mode_residual_amplitudes'
+    FRAME_RESIDUAL_AT_PICK = 'frame_residual_at_pick'  # worst mode's, at a belt's pick_time
     PREDICTED = 'predicted_'     # prefix of a planner's prediction of a figure
     BASELINE = 'baseline_'       # prefix of the baseline profile's prediction
 

@@ -104,20 +104,21 @@ class Rig(Node):
         publisher.publish(support.status_array(stamp_of(stamp), name, level, message, values))
         self.count(publisher)
 
-    def play_move(self, plan, trajectory_id, wrench, joints, halfway=None):
+    def play_move(self, plan, trajectory_id, wrench, joints, halfway=None, planned=()):
         """
         Play a move as the sim and the planner: accepted, executing, samples, done.
 
         The planner's status of its trajectory comes after the sim's ``accepted``, as it
-        may, since the planner publishes it after the trajectory.  ``halfway`` (message,
-        level, values) is a sim status halfway through the move's samples.
+        may, since the planner publishes it after the trajectory; ``planned`` adds values to
+        it.  ``halfway`` (message, level, values) is a sim status halfway through the move's
+        samples.
         """
         digest = f'{trajectory_id:016x}'  # its trajectory, as protocol.trajectory_digest names it
         self.publish_status(self.sim_status, START - 0.5, 'delta_balance/sim', 'accepted',
                             trajectory_id=trajectory_id, trajectory_digest=digest)
         self.publish_status(self.planner_status, START - 0.5, 'delta_balance/planner',
                             'planned', profile=plan.profile, payload=plan.payload,
-                            trajectory_digest=digest, **PREDICTED)
+                            trajectory_digest=digest, **PREDICTED, **dict(planned))
         # Acknowledged: the monitor has discovered this node's endpoints, the best-effort
         # streams' too, so that their samples are not lost to a reader still matching.
         for publisher in (self.sim_status, self.planner_status):

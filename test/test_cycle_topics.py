@@ -150,10 +150,11 @@ def test_picks_off_a_belt_are_met_ridden_and_carried(cell, robot):
     Issue 21 over the topics: objects anywhere across a belt at 0.3 m/s, as a camera sends them.
 
     Each object the planner takes is taken by the gripper, the tool on it, at its velocity,
-    as it closes (the sim's measure, within the issue's 1 mm, 5 mm/s); each move carries it;
-    the frame's budget is kept.  The planner may miss a few: on two cores a plan of over 2 s
-    now and then (the sim and the monitor take most of them) drains the chain, and the
-    objects after it pass before it can reach them (doc/cycles.md).
+    as it closes (the sim's measure, within the issue's 1 mm, 5 mm/s), the frame still as
+    the tool meets it (the monitor's measure); each move carries it; the frame's budget is
+    kept.  The planner may miss a few: on two cores a plan of over 2 s now and then (the sim
+    and the monitor take most of them) drains the chain, and the objects after it pass
+    before it can reach them (doc/cycles.md).
     """
     report = cell.play_belt_picks(BELT_PICKS, 0.3, 31, LIFT, OBJECT_MASS, 'com_arch', BUDGET,
                                   timeout=ANSWER_TIMEOUT, ahead=4)
@@ -169,6 +170,9 @@ def test_picks_off_a_belt_are_met_ridden_and_carried(cell, robot):
     assert all(move[Key.MISSED] == 'false' for move in picks), lines
     assert max(float(move[Key.PICK_POSITION_ERROR]) for move in picks) <= 1e-3
     assert max(float(move[Key.PICK_VELOCITY_ERROR]) for move in picks) <= 5e-3
+    # the issue's bound on the frame as the tool meets its object, from the measured wrench
+    assert max(float(move[Key.FRAME_RESIDUAL_AT_PICK]) for move in picks) <= \
+        1.5 * robot.frame.residual_tolerance, lines
     taken = [stamp for stamp, mass in report.object_changes
              if mass > 0.0 and stamp >= float(report.requests[0][Key.START_TIME])]
     assert len(taken) == len(report.requests)

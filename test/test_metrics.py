@@ -8,8 +8,10 @@ from delta_balance import load_robot, plan_move
 from delta_balance.analysis.buffer import SampleBuffer
 from delta_balance.analysis.records import ExecutedMove, JointSeries, Status, WrenchSeries
 from delta_balance.analysis.segmenter import MoveSegmenter, segment_moves
-from delta_balance.analysis.shaking import evaluate_move, static_model_wrench, TARE_WINDOW
+from delta_balance.analysis.shaking import (evaluate_move, frame_keys, frame_residual_at,
+                                            static_model_wrench, TARE_WINDOW)
 from delta_balance.model.description import GRAVITY
+from delta_balance.model.frame import Frame, FrameMode
 from delta_balance.planning.paper import PAPER_MOVE, summary
 from delta_balance.protocol import (Event, Key, Level, Source, status_dict, status_text,
                                     status_values, status_vector, TRUE)
@@ -408,3 +410,45 @@ def test_a_move_that_picks_off_a_belt_takes_the_sims_pick_errors_and_a_miss():
     at_rest, = feed(MoveSegmenter(), events[:len(samples(1.0, 1.5)) + 2] + [
         status(101.9, SIM, 'done', stamp=1.9, trajectory_id=1, trajectory_digest='a')])
     assert math.isnan(at_rest.pick_position_error) and not at_rest.missed
+
+
+def test_a_belt_moves_plan_gives_it_the_time_its_tool_meets_the_object():
+    events = (samples(1.0, 1.5) + [plan_status(101.5, 'com_arch', 0.0, 1000.0, 'a',
+                                               pick_time=0.123),
+                                   status(101.6, SIM, 'executing', stamp=1.6, trajectory_id=1,
+                                          trajectory_digest='a')]
+              + samples(1.501, 1.9)
+              + [status(101.9, SIM, 'done', stamp=1.9, trajectory_id=1, trajectory_digest='a')])
+    move, = feed(MoveSegmenter(), events)
+    assert move.pick_time == 0.123 and offline(events) == [move]
+    at_rest, = feed(MoveSegmenter(), [plan_status(101.5, 'com_arch', 0.0, 1000.0, 'a')]
+                    + events[len(samples(1.0, 1.5)) + 1:])
+    assert math.isnan(at_rest.pick_time)
+
+
+def test_the_frames_residual_at_a_pick_is_the_free_amplitude_of_its_state_then():
+    """
+    A constant force F on one mode from rest, and at t_p the closed form of its step response.
+
+    x = F/k (1 - e^(-zeta w t) (cos w_d t + zeta w / w_d sin w_d t)), x' = F/k w^2 / w_d
+    e^(-zeta w t) sin w_d t; what comes after t_p does not count.
+    """
+    omega, damping, mass, force = 2.0 * math.pi * 20.0, 0.02, 400.0, 300.0
+    frame = Frame((FrameMode(np.array([1.0, 0.0, 0.0]), omega / (2.0 * math.pi), damping,
+                             mass),), 0.0, 5e-5, 5e-5)
+    t = np.linspace(0.0, 0.5, 2001)
+    pick_time = t[987]
+    load = np.zeros((len(t), 3))
+    load[:, 0] = np.where(t <= pick_time, force, -5.0 * force)
+    damped, static = omega * math.sqrt(1.0 - damping ** 2), force / (mass * omega ** 2)
+    decay = math.exp(-damping * omega * pick_time)
+    x = static * (1.0 - decay * (math.cos(damped * pick_time)
+                                 + damping * omega / damped * math.sin(damped * pick_time)))
+    v = static * omega ** 2 / damped * decay * math.sin(damped * pick_time)
+    expected = math.hypot(x, (v + damping * omega * x) / damped)
+    assert frame_residual_at(frame, t, load, pick_time) == pytest.approx(expected, rel=1e-9)
+    keys = frame_keys(frame, t, load, pick_time)
+    assert keys[Key.FRAME_RESIDUAL_AT_PICK] == pytest.approx(expected, rel=1e-9)
+    assert keys[Key.FRAME_RESIDUAL_AMPLITUDE] != pytest.approx(expected, rel=1e-3)
+    assert Key.FRAME_RESIDUAL_AT_PICK not in frame_keys(frame, t, load)
+    assert frame_residual_at(frame, t, load, -1.0) is None

@@ -17,7 +17,7 @@ import sys
 from delta_balance import load_robot
 from delta_balance.analysis.bags import read_bag
 from delta_balance.analysis.records import WrenchSeries
-from delta_balance.analysis.shaking import measure_moves
+from delta_balance.analysis.shaking import frame_residual_at, measure_moves
 from delta_balance.nodes.monitor_node import MonitorNode
 from delta_balance.planning.paper import summary
 from delta_balance.protocol import status_text
@@ -115,19 +115,29 @@ def test_the_metrics_of_a_known_shaking_and_the_bag_that_holds_it(
 
 
 def test_a_move_whose_gripper_missed_its_belt_s_object_is_measured_at_warn(
-        rclpy_context, rig, tmp_path, paper_plan):
-    """The sim's missed status during a move: the move's metrics carry it, at WARN."""
+        rclpy_context, rig, tmp_path, robot, paper_plan):
+    """
+    The sim's missed status during a move: the move's metrics carry it, at WARN.
+
+    And the frame's residual when the plan met the object, from the shaking until then.
+    """
     start_monitor(rclpy_context, rig, tmp_path)
     wrench, joints = force_plate(paper_plan)
+    pick_time = 0.4 * paper_plan.duration
     rig.play_move(paper_plan, 1, wrench, joints, halfway=(
         'missed', DiagnosticStatus.WARN, {'pick_position_error': 0.0041,
-                                          'pick_velocity_error': 0.0002}))
+                                          'pick_velocity_error': 0.0002}),
+                  planned={'pick_time': pick_time})
     rig.spin_until(lambda: rig.metrics, 'the metrics of the move')
     metrics = metrics_of(rig.metrics[0])
     assert metrics['level'] == DiagnosticStatus.WARN and metrics['missed'] == 'true'
     assert (float(metrics['pick_position_error']), float(metrics['pick_velocity_error'])) \
         == (0.0041, 0.0002)
     assert metrics['interrupted'] == 'false'
+    assert float(metrics['frame_residual_at_pick']) == pytest.approx(frame_residual_at(
+        robot.frame, paper_plan.t, paper_plan.shaking_force, pick_time), rel=1e-6)
+    assert float(metrics['frame_residual_at_pick']) != pytest.approx(
+        float(metrics['frame_residual_amplitude']), rel=1e-3)
 
 
 @pytest.mark.parametrize('signal_number', [signal.SIGINT, signal.SIGTERM])

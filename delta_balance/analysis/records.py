@@ -67,7 +67,8 @@ class ExecutedMove:
     window starts after ``rest_start``, the end of the previous move or the object's last
     change: the sample stamped then is of the step that took the change, not of rest.  A
     move that picks an object off a belt has the sim's ``pick_position_error`` (m) and
-    ``pick_velocity_error`` (m/s) as the gripper closed, and whether it ``missed`` it.
+    ``pick_velocity_error`` (m/s) as the gripper closed, and whether it ``missed`` it;
+    its planned status the ``pick_time`` at which the tool meets the object.
     """
 
     trajectory_id: str
@@ -83,6 +84,7 @@ class ExecutedMove:
     pick_position_error: float = math.nan
     pick_velocity_error: float = math.nan
     missed: bool = False
+    pick_time: float = math.nan  # s from the start, when the plan meets the belt's object
 
     def rest_before(self, stamps, window):
         """Return which ``stamps`` (N,) are of the tare's rest: ``window`` s before the start."""

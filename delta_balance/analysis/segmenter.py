@@ -147,7 +147,8 @@ def _planned(values):
     return {'profile': values.get(Key.PROFILE, 'unknown'),
             'payload': _number(values.get(Key.PAYLOAD), 0.0),
             'predicted_peak_force': _number(values.get(Key.PREDICTED_PEAK_FORCE)),
-            'predicted_peak_moment': _number(values.get(Key.PREDICTED_PEAK_MOMENT))}
+            'predicted_peak_moment': _number(values.get(Key.PREDICTED_PEAK_MOMENT)),
+            'pick_time': _number(values.get(Key.PICK_TIME))}
 
 
 def _number(text, default=math.nan):

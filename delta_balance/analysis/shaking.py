@@ -104,20 +104,42 @@ class MoveMetrics:
                             Key.PICK_VELOCITY_ERROR: move.pick_velocity_error,
                             Key.MISSED: move.missed})
         if self.frame is not None:
-            figures.update(frame_keys(self.frame, self.time, self.force))
+            figures.update(frame_keys(self.frame, self.time, self.force, move.pick_time))
         return {key: finite_or_none(value) for key, value in figures.items()}
 
 
-def frame_keys(frame, t, force):
-    """Return the frame's figures under ``force`` (N, 3) at ``t`` as status keys."""
+def frame_keys(frame, t, force, pick_time=math.nan):
+    """
+    Return the frame's figures under ``force`` (N, 3) at ``t`` as status keys.
+
+    With a ``pick_time`` (s, on the scale of ``t``), the move meets a belt's object then:
+    the frame's residual amplitude at that instant, under the force until then, too.
+    """
+    keys = {}
+    if not math.isnan(pick_time):
+        keys[Key.FRAME_RESIDUAL_AT_PICK] = frame_residual_at(frame, t, force, pick_time)
     if len(t) < 2:
         return dict.fromkeys((Key.FRAME_RESIDUAL_AMPLITUDE, Key.FRAME_WORST_RESIDUAL_AMPLITUDE,
-                              Key.FRAME_SETTLING_TIME, Key.FRAME_MODE_RESIDUALS))
+                              Key.FRAME_SETTLING_TIME, Key.FRAME_MODE_RESIDUALS)) | keys
     figures = frame_figures(frame, t, force)
     return {Key.FRAME_RESIDUAL_AMPLITUDE: figures['frame_residual_amplitude'],
             Key.FRAME_WORST_RESIDUAL_AMPLITUDE: figures['frame_worst_residual_amplitude'],
             Key.FRAME_SETTLING_TIME: figures['frame_settling_time'],
-            Key.FRAME_MODE_RESIDUALS: [mode['residual_amplitude'] for mode in figures['frame']]}
+            Key.FRAME_MODE_RESIDUALS: [mode['residual_amplitude'] for mode in figures['frame']],
+            **keys}
+
+
+def frame_residual_at(frame, t, force, instant):
+    """
+    Return the worst mode's residual amplitude (m) at ``instant``, under ``force`` until then.
+
+    The samples at ``t`` up to ``instant``; None with fewer than two of them.
+    """
+    until = np.asarray(t) <= instant
+    if np.count_nonzero(until) < 2:
+        return None
+    return frame_figures(frame, np.asarray(t)[until],
+                         np.asarray(force)[until])['frame_residual_amplitude']
 
 
 def static_model_wrench(robot, payload, joint_positions):

@@ -219,13 +219,18 @@ class CycleReport:
             if len(attaches) > 1 else math.nan
         position, velocity = (np.array(values) for values in zip(*errors)) if errors else \
             (np.full(1, math.nan), np.full(1, math.nan))
+        residual = np.array([float(row[Key.FRAME_RESIDUAL_AT_PICK]) for row in self.moves
+                             if Key.FRAME_RESIDUAL_AT_PICK in row] or [math.nan])
         return [f'  picks off the belt: {len(attaches)} taken, {rate:.1f} picks/min measured '
                 f'(the grippers closing); {len(self.missed)} missed by the planner (out of '
                 f'reach in time), {missed} by the gripper (beside its object)',
                 f'  pick errors as the gripper closed: {1e3 * np.median(position):.3f} mm '
                 f'median, {1e3 * position.max():.3f} mm at most; '
                 f'{1e3 * np.median(velocity):.3f} mm/s median, {1e3 * velocity.max():.3f} '
-                'mm/s at most']
+                'mm/s at most',
+                "  frame residual as the tool met its object (the monitor's): "
+                f'{1e6 * np.median(residual):.1f} um median, '
+                f'{1e6 * residual.max():.1f} um at most']
 
     @property
     def periods(self):

@@ -355,12 +355,16 @@ class MonitorNode(Node):
             self.get_logger().error(f'move {move.trajectory_id} not measured: {error}')
             return
         level = DiagnosticStatus.WARN if move.interrupted or move.missed else DiagnosticStatus.OK
+        figures = metrics.figures()
         self._metrics.publish(support.status_array(
-            self.get_clock().now().to_msg(), Source.MONITOR, level, Event.MOVE, metrics.figures()))
+            self.get_clock().now().to_msg(), Source.MONITOR, level, Event.MOVE, figures))
         picked = '' if math.isnan(move.pick_position_error) else (
             f'; {"missed" if move.missed else "picked"} its object off the belt '
             f'{1e3 * move.pick_position_error:.2f} mm and '
             f'{1e3 * move.pick_velocity_error:.2f} mm/s from it')
+        if figures.get(Key.FRAME_RESIDUAL_AT_PICK) is not None:
+            picked += (f', the frame ringing '
+                       f'{1e6 * figures[Key.FRAME_RESIDUAL_AT_PICK]:.1f} um as it met it')
         text = (f'move {move.trajectory_id} ({move.profile}, {move.payload:g} kg'
                 f'{", interrupted" if move.interrupted else ""}): peak force '
                 f'{metrics.peak_force:.1f} N (predicted {move.predicted_peak_force:.1f}), peak '

@@ -16,6 +16,7 @@ The queue and the chain are :mod:`delta_balance.planning.planner_queue`'s.
 """
 
 import functools
+import math
 import os
 import sys
 import time
@@ -303,12 +304,16 @@ class PlannerNode(Node):
         """Publish the request's moves, stamped, each followed by its status; and its object."""
         for name, start, plan, payload in request.trajectories:
             stamp_ns = start_ns + round(start * support.NANOSECONDS)
+            # a belt's trajectory meets its object on the way: when, and the frame then
+            pick_time = request.arrival_time - start if request.grip is not None else math.nan
             values = {Key.CYCLE_ID: request_values[Key.CYCLE_ID], Key.MOVE: name,
                       Key.PROFILE: plan.profile, Key.PAYLOAD: payload,
                       Key.DURATION: plan.duration, Key.START_TIME: stamp_ns / support.NANOSECONDS,
                       'start': plan.platform_positions[0].tolist(),
                       'goal': plan.platform_positions[-1].tolist(),
-                      **predictions(self.robot, plan)}
+                      **predictions(self.robot, plan, pick_time)}
+            if not math.isnan(pick_time):
+                values[Key.PICK_TIME] = pick_time
             trajectory = trajectory_message(plan)
             trajectory.header.stamp = support.time_message(stamp_ns)
             self._trajectories.publish(trajectory)
@@ -429,13 +434,17 @@ class PlannerNode(Node):
             self.get_clock().now().to_msg(), Source.PLANNER, level, message, values))
 
 
-def predictions(robot, plan):
-    """Return the status keys of a plan's predictions: peaks, and the frame's figures."""
+def predictions(robot, plan, pick_time=math.nan):
+    """
+    Return the status keys of a plan's predictions: peaks, and the frame's figures.
+
+    A plan that meets a belt's object at ``pick_time`` (s) predicts the frame's residual then.
+    """
     values = {Key.PREDICTED_PEAK_FORCE: plan.peak_shaking_force,
               Key.PREDICTED_PEAK_MOMENT: plan.peak_shaking_moment}
     if robot.frame is not None:
         values.update({Key.PREDICTED + key: value for key, value in
-                       frame_keys(robot.frame, plan.t, plan.shaking_force).items()})
+                       frame_keys(robot.frame, plan.t, plan.shaking_force, pick_time).items()})
     return values
 
 

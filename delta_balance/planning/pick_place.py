@@ -479,10 +479,15 @@ class PickPlace:
         return ringing_after(frame, *pick_place_timeline(self, 1), self.ringing)
 
     @property
+    def arrival_time(self):
+        """When the tool comes to the pick; on a belt, meets its object there, moving."""
+        return self.lead + (0.0 if self.to_pick is None else self.to_pick.motion_time)
+
+    @property
     def attach_time(self):
         if self.to_pick is None:
             return self.lead
-        return self.lead + self.to_pick.motion_time + self.to_pick.settling.time
+        return self.arrival_time + self.to_pick.settling.time
 
     @property
     def to_place_start(self):
