@@ -75,14 +75,14 @@ def test_a_bad_frame_count_is_refused(capsys, tmp_path):
 
 def test_a_belt_cycle_s_gif_brings_the_next_object_in_along_the_belt(tmp_path):
     """One period on a belt: the object colour's pixels move as the belt brings one in."""
-    from delta_balance.sim.animation import OBJECT_COLOUR
+    from delta_balance.sim.scene import COLOURS
 
     path = tmp_path / 'belt.gif'
     assert main(['render', '--animate', str(path), '--conveyor-speed', '0.3', '--frames', '5',
                  '--size', str(SIZE)]) == 0
     count, frames = frames_of(path)
     assert count == 5
-    target = 255.0 * np.array(OBJECT_COLOUR[:3])
+    target = 255.0 * np.array(COLOURS['objects'][:3])
     objects = [np.abs(frame[ROBOT] - target).max(axis=-1) < 40.0 for frame in frames]
     assert all(mask.sum() > 10 for mask in objects)
     assert np.mean(objects[0] != objects[-1]) > 1e-4

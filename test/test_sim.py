@@ -184,3 +184,40 @@ def test_render_writes_three_views(capfd, tmp_path):
     assert header.startswith(b'\x89PNG')
     width, height = int.from_bytes(header[16:20], 'big'), int.from_bytes(header[20:24], 'big')
     assert (width, height > 64) == (3 * 64, True)  # start, middle and end, and the titles
+
+
+def test_a_belt_s_object_rides_its_belt_then_the_platform_and_stays_where_let_go():
+    """
+    The object's body moves at its belt's velocity, then with the platform, then not at all.
+
+    At p0 + v n h after n steps on its belt; with the platform that holds it; put once let
+    go.  It has no mass and no collision shape: the base's wrench is that of a sim without
+    it, to the last digit, even as it sits inside the platform.
+    """
+    velocity, steps = np.array([0.0, 0.3, 0.0]), 50
+    with DeltaSim(ROBOT) as sim, DeltaSim(ROBOT) as bare:
+        alpha = inverse_kinematics(ROBOT, ROBOT.home)
+        start = sim.step(alpha, np.zeros(3)).platform_position
+        bare.step(alpha, np.zeros(3))
+        coming = sim.objects.put(start - steps * velocity / sim.rate, velocity)
+        inside = sim.objects.put(start, np.zeros(3))
+        sim.objects.take(inside)
+        move = np.array([0.1, -0.05, 0.08])  # rad/s: the platform moves
+        for step in range(1, steps + 1):
+            state = sim.step(alpha + step * move / sim.rate, move)
+            alone = bare.step(alpha + step * move / sim.rate, move)
+            assert np.array_equal(state.base_force, alone.base_force)
+            assert np.array_equal(state.base_moment, alone.base_moment)
+            assert np.array_equal(sim.objects.state(inside)[0], state.platform_position)
+        position, riding = sim.objects.state(coming)
+        assert position == pytest.approx(start, abs=1e-12)
+        assert np.array_equal(riding, velocity) and sim.objects.state(inside)[1] is None
+        assert np.linalg.norm(state.platform_position - start) > 1e-3  # it went with the tool
+        sim.objects.let_go(inside)
+        for step in range(10):
+            sim.step(alpha, np.zeros(3))
+        assert np.array_equal(sim.objects.state(inside)[0], state.platform_position)
+        assert sim.objects.positions() == pytest.approx(np.array(
+            [start + 10 * velocity / sim.rate, state.platform_position]), abs=1e-12)
+        sim.objects.remove(coming)
+        assert sim.objects.handles == (inside,)

@@ -30,6 +30,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import Marker, MarkerArray
 
 pytestmark = pytest.mark.integration
 
@@ -355,28 +356,40 @@ def test_the_gripper_takes_a_belt_s_object_within_pick_tolerance_and_misses_it_b
     An object on a belt is taken only where the tool is within pick_tolerance (2 mm) of it.
 
     The robot holds still: an object scheduled where forward kinematics of its joint state
-    puts the tool, at rest, is taken with its errors; one 3 mm off rides on, a WARN missed.
+    puts the tool, at rest, is taken with its errors; one 3 mm off, moving, rides on, a WARN
+    missed.  The markers draw both: the one missed on its belt, the one taken at the tool.
     """
     probe = make_probe()
+    markers = probe.record(MarkerArray, protocol.MARKERS)
     schedule = probe.node.create_publisher(JointTrajectory, protocol.OBJECT_SCHEDULE,
                                            support.RELIABLE)
     probe.spin_until(lambda: schedule.get_subscription_count(), 'the object schedule reader')
     tool = forward_kinematics(robot, np.array(probe.joint_state.position))
-    still = np.zeros(3)
-    for offset, event in ((np.array([0.003, 0.0, 0.0]), 'missed'), (np.zeros(3), 'carrying')):
+    belt, closings = np.array([0.0, 0.05, 0.0]), {}
+    for offset, velocity, event in ((np.array([0.003, 0.0, 0.0]), belt, 'missed'),
+                                    (np.zeros(3), np.zeros(3), 'carrying')):
         seen = len(probe.statuses)
-        schedule.publish(object_schedule_message(probe.sim.now_ns() + 20_000_000, (
-            (0.0, 2.0, tool + offset, still),)))
+        closings[event] = probe.sim.now_ns() + 20_000_000
+        schedule.publish(object_schedule_message(closings[event], (
+            (0.0, 2.0, tool + offset, velocity),)))
         answer = probe.spin_until(lambda: next((
             status for status in probe.statuses[seen:]
             if status['message'] in ('missed', 'carrying')), None), f'the gripper ({event})')
         assert answer['message'] == event
         assert float(answer['pick_position_error']) == pytest.approx(
             np.linalg.norm(offset), abs=1e-6)
-        assert float(answer['pick_velocity_error']) < 1e-6
+        assert float(answer['pick_velocity_error']) == pytest.approx(np.linalg.norm(velocity),
+                                                                     abs=1e-6)
         assert answer['level'] == (DiagnosticStatus.WARN if event == 'missed' else
                                    DiagnosticStatus.OK)
     assert float(answer['object_mass']) == 2.0
+    count = len(markers)
+    array = probe.spin_until(lambda: markers[count:] and markers[-1], 'markers after it')
+    drawn, = (marker for marker in array.markers if marker.ns == 'objects')
+    assert drawn.type == Marker.SPHERE_LIST
+    since = support.stamp_nanoseconds(drawn.header.stamp) - closings['missed']
+    assert np.array([[point.x, point.y, point.z] for point in drawn.points]) == pytest.approx(
+        np.array([tool + [0.003, 0.0, 0.0] + since / 1e9 * belt, tool]), abs=1e-5)
 
 
 def test_a_sim_started_after_a_trajectory_was_published_does_not_execute_it(

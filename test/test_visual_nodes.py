@@ -41,7 +41,7 @@ pytestmark = pytest.mark.integration
 NANOSECONDS = 1_000_000_000
 SLOW_MOVE = 0.5  # s
 PARTS = {'base', 'upper_arms', 'rods', 'platform', 'com', 'com_path', 'shaking_force',
-         'shaking_force_label'}
+         'shaking_force_label', 'objects'}
 DEEP = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 

@@ -21,7 +21,10 @@ def marker_array(parts, stamp, frame_id=protocol.BASE_FRAME):
     """Return the markers of ``parts``, stamped ``stamp`` (a Time), in ``frame_id``."""
     markers = []
     for part in parts:
-        marker = Marker(ns=part.name, id=0, type=MARKER_TYPES[part.shape], action=Marker.ADD,
+        # spheres but one: a list of them, drawn through its points
+        listed = part.shape == scene.SPHERE and len(part.points) != 1
+        marker = Marker(ns=part.name, id=0, action=Marker.ADD,
+                        type=Marker.SPHERE_LIST if listed else MARKER_TYPES[part.shape],
                         scale=Vector3(x=float(part.scale[0]), y=float(part.scale[1]),
                                       z=float(part.scale[2])),
                         color=ColorRGBA(r=part.colour[0], g=part.colour[1], b=part.colour[2],
@@ -29,7 +32,7 @@ def marker_array(parts, stamp, frame_id=protocol.BASE_FRAME):
                         text=part.text)
         marker.header.stamp, marker.header.frame_id = stamp, frame_id
         marker.pose.orientation.w = 1.0
-        if part.shape in PLACED:
+        if part.shape in PLACED and not listed:
             position = marker.pose.position
             position.x, position.y, position.z = part.points[0].tolist()
         else:

@@ -17,15 +17,14 @@ from delta_balance import protocol
 from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import (check_payload, GRAVITY, load_robot,
                                              RobotDescriptionError)
-from delta_balance.model.kinematics import (forward_kinematics, inverse_kinematics,
-                                            joint_jacobian, leg_geometry)
+from delta_balance.model.kinematics import inverse_kinematics
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.nodes import parameters, support
 from delta_balance.nodes.markers import marker_array
 from delta_balance.planning.trajectory import make_trajectory, TrajectoryError
 from delta_balance.protocol import Event, Key, Source, stamp_seconds
 from delta_balance.sim import DeltaSim
-from delta_balance.sim.scene import planned_com_path, robot_scene
+from delta_balance.sim.scene import objects_part, planned_com_path, robot_scene
 from delta_balance.sim.trajectory_queue import TrajectoryQueue, TrajectoryRejected
 from delta_balance.sim.urdf import robot_urdf
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -114,12 +113,17 @@ class SimNode(Node):
         # (simulated ns, kg, None or the belt's object (position m, velocity m/s) then) of the
         # schedule, in time order
         self._object_changes = []
+        # (simulated ns of its closing, its position m and velocity m/s then) of each belt's
+        # object scheduled, not yet put in the world; the handles of those put, by closing
+        self._arriving, self._belt_objects = [], {}
+        self._held, self._left = None, []  # the object the gripper holds; those let go, missed
         self._payload_changed = False
         self._hold = inverse_kinematics(self.robot, self.robot.home)
         self._positions = self._hold
         self._velocities = np.zeros(3)  # rad/s, of the joints at the latest step
         self._picked = {}  # the errors of the belt's object just taken, for its status
-        self._latest = None  # (SimStep, stamp of its joint state, ns) of the latest step
+        # (SimStep, stamp of its joint state ns, its belts' objects (N, 3) m) of the latest step
+        self._latest = None
         self._com_path = None  # planned CoM path of the latest accepted trajectory
         self._base_ns = self.get_clock().now().nanoseconds
         self._steps = 0
@@ -187,6 +191,8 @@ class SimNode(Node):
         with self._lock:
             for change in changes:
                 bisect.insort(self._object_changes, change, key=lambda change: change[0])
+            self._arriving += [(change_ns, found) for change_ns, _, found in changes
+                               if found is not None]
 
     def _on_trajectory(self, message):
         start_ns = support.stamp_nanoseconds(message.header.stamp)
@@ -239,17 +245,25 @@ class SimNode(Node):
     def _step(self, late):
         """One physics step: payload, command, state topics, and the move's bookkeeping."""
         step_start_ns = self.now_ns()
-        gripping = None
+        gripping, opening = None, False
         with self._lock:
+            arriving, self._arriving = self._arriving, []
             while self._object_changes and self._object_changes[0][0] <= step_start_ns:
                 change_ns, mass, found = self._object_changes.pop(0)
                 if found is not None and mass > 0.0:  # taken or not once this step has run
-                    gripping = (change_ns, mass, found)
+                    gripping = change_ns, mass
                     continue
+                opening |= mass == 0.0
                 self._object_mass = mass
                 self._payload_changed = True
             payload = self._payload + self._object_mass if self._payload_changed else None
             self._payload_changed = False
+        for closing_ns, (position, velocity) in arriving:  # on its belt, where it is now
+            self._belt_objects[closing_ns] = self._sim.objects.put(
+                position + (step_start_ns - closing_ns) / support.NANOSECONDS * velocity,
+                velocity)
+        if opening and self._held is not None:
+            self._let_go()
         if payload is not None:
             self._sim.set_payload(payload)
             self._publish_status(DiagnosticStatus.OK, Event.CARRYING, payload=payload,
@@ -266,32 +280,45 @@ class SimNode(Node):
         self._steps += 1
         self._positions, self._velocities = state.joint_positions, state.joint_velocities
         with self._lock:
-            self._latest = (state, self.now_ns())
+            self._latest = (state, self.now_ns(), self._sim.objects.positions())
         if step is not None:
             step.execution.saturated |= bool(state.saturated.any())
         if gripping is not None:
-            self._grip(*gripping)
+            self._grip(*gripping, state.platform_position)
         self._publish_state(state, step_start_ns)
 
-    def _grip(self, change_ns, mass, found):
+    def _grip(self, change_ns, mass, tool):
         """
         Close the gripper on a belt's object: take it if the tool is within pick_tolerance.
 
-        Measured as the step that starts at the closing has run: the tool then where the
-        servo has taken it for that instant, and the object where the belt has.  The object
-        rides from the next step on; one missed stays on its belt.
+        Measured as the step that starts at the closing has run: the tool (the platform, at
+        ``tool`` in the world) where the servo has taken it for that instant, and the
+        object's body where the belt has.  The object rides from the next step on; one
+        missed stays on its belt.
         """
-        position_error, velocity_error = self._pick_errors(
-            found, (self.now_ns() - change_ns) / support.NANOSECONDS)
+        handle = self._belt_objects.pop(change_ns)
+        position, velocity = self._sim.objects.state(handle)
+        position_error = float(np.linalg.norm(tool - position))
+        velocity_error = float(np.linalg.norm(self._sim.platform_velocity() - velocity))
         errors = {Key.PICK_POSITION_ERROR: position_error, Key.PICK_VELOCITY_ERROR: velocity_error}
         tolerance = self.get_parameter('pick_tolerance').value
         if position_error > tolerance:
             self.get_logger().warning(f'missed: the gripper closed {1e3 * position_error:.2f} mm '
                                       f'from its object (pick_tolerance {1e3 * tolerance:g} mm)')
             self._publish_status(DiagnosticStatus.WARN, Event.MISSED, **errors)
+            self._left.append(handle)
             return
+        self._sim.objects.take(handle)
+        self._held = handle
         with self._lock:
             self._object_mass, self._payload_changed, self._picked = mass, True, errors
+
+    def _let_go(self):
+        """Open the gripper on its belt's object: it stays; those left before go."""
+        for handle in self._left:
+            self._sim.objects.remove(handle)
+        self._sim.objects.let_go(self._held)
+        self._left, self._held = [self._held], None
 
     def _track(self, step, desired, late):
         """Tracking error of the state just measured; executing and done statuses."""
@@ -342,35 +369,22 @@ class SimNode(Node):
         if self._clock_publisher is not None:
             self._clock_publisher.publish(Clock(clock=stamp))
 
-    def _pick_errors(self, found, since):
-        """
-        Return the tool's errors from a belt's object, m and m/s, as the gripper closes.
-
-        The object is at ``found`` (position, velocity) ``since`` s ago; the tool where the
-        latest step left it, in the base frame, and at its velocity then.
-        """
-        position, velocity = found
-        tool = forward_kinematics(self.robot, self._positions)
-        legs = leg_geometry(self.robot, tool, self._positions)
-        tool_velocity = np.linalg.solve(joint_jacobian(legs), self._velocities)
-        return (float(np.linalg.norm(tool - (position + since * velocity))),
-                float(np.linalg.norm(tool_velocity - velocity)))
-
     def _publish_markers(self):
         """
-        Draw the robot at its latest state, the planned CoM path and the shaking force.
+        Draw the robot at its latest state, its planned CoM path, the force, the objects.
 
-        Stamped as the joint state it draws; its arrow is the wrench of that step.
+        The objects are those of the belts.  Stamped as the joint state it draws; its arrow
+        is the wrench of that step.
         """
         with self._lock:
             latest, com_path = self._latest, self._com_path
             payload = self._payload + self._object_mass
         if latest is None:
             return
-        state, stamp_ns = latest
+        state, stamp_ns, objects = latest
         masses = PointMasses.of(self.robot, payload)
         parts = robot_scene(self.robot, state.joint_positions, masses, com_path,
-                            state.base_force - masses.weight * GRAVITY)
+                            state.base_force - masses.weight * GRAVITY) + [objects_part(objects)]
         self._markers.publish(marker_array(parts, support.time_message(stamp_ns)))
 
     def _publish_status(self, level, message, **values):

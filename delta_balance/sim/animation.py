@@ -14,8 +14,8 @@ from delta_balance.model.kinematics import forward_kinematics
 from delta_balance.model.mass_model import PointMasses
 from delta_balance.sim.pick_place import simulate_cycle
 from delta_balance.sim.run import simulate
-from delta_balance.sim.scene import (ARROW, DISC, FORCE_SCALE, LINES, Part, robot_scene, SPHERE,
-                                     TEXT)
+from delta_balance.sim.scene import (ARROW, DISC, FORCE_SCALE, LINES, objects_part, Part,
+                                     robot_scene, SPHERE, TEXT)
 import numpy as np
 
 FRAMES = 48
@@ -27,7 +27,7 @@ CIRCLE = np.linspace(0.0, 2.0 * np.pi, 65)
 MARGIN = 0.1  # m around the robot at both ends of the move
 ZOOM = 1.15  # of matplotlib's 3-D box, which leaves room for its (hidden) axes
 BELT_LENGTH = 0.5  # m of belt drawn, centred on the pick
-BELT_COLOUR, OBJECT_COLOUR = (0.3, 0.3, 0.3, 1.0), (0.1, 0.6, 0.2, 1.0)
+BELT_COLOUR = (0.3, 0.3, 0.3, 1.0)
 
 
 def animate_move(robot, plan, path, frames=FRAMES, size=480, frame_rate=FRAME_RATE):
@@ -71,8 +71,7 @@ def animate_belt_cycle(robot, cycle, path, frames=FRAMES, size=480, frame_rate=F
         carried = tool[min(row, round(release / (run.t[1] - run.t[0])))]  # then at the place
         coming = pick + (t - cycle.cycle_time) * velocity  # the next object, on the belt
         return parts + [Part('belt', LINES, belt, (0.02, 0.0, 0.0), BELT_COLOUR),
-                        Part('objects', SPHERE, np.array([carried, coming]), (0.05, 0.0, 0.0),
-                             OBJECT_COLOUR)]
+                        objects_part([carried, coming])]
 
     scenes = ((scene(row), f'{cycle.row} on a belt at {np.linalg.norm(velocity):g} m/s: t = '
                f'{1e3 * run.t[row]:5.0f} ms (cycle {1e3 * cycle.cycle_time:.0f} ms)')

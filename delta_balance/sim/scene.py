@@ -20,7 +20,8 @@ LINES, STRIP, SPHERE, DISC, ARROW, TEXT = 'lines', 'strip', 'sphere', 'disc', 'a
 COLOURS = {'base': (0.35, 0.35, 0.4, 1.0), 'upper_arms': (0.85, 0.45, 0.1, 1.0),
            'rods': (0.6, 0.6, 0.65, 1.0), 'platform': (0.15, 0.45, 0.8, 1.0),
            'com': (0.85, 0.1, 0.1, 1.0), 'com_path': (0.85, 0.1, 0.1, 0.8),
-           'shaking_force': (0.6, 0.1, 0.7, 1.0)}
+           'shaking_force': (0.6, 0.1, 0.7, 1.0), 'objects': (0.1, 0.6, 0.2, 1.0)}
+OBJECT_DIAMETER = 0.04  # m: a belt's object as drawn
 
 
 @dataclass(frozen=True)
@@ -96,3 +97,9 @@ def robot_scene(robot, joint_positions, masses, com_path=None, shaking_force=Non
                        f'shaking force {np.linalg.norm(tip) / FORCE_SCALE:.0f} N '
                        f'(arrow: 1 m per {1e-3 / FORCE_SCALE:g} kN)')]
     return parts
+
+
+def objects_part(positions):
+    """Return the Part of a belt's objects at ``positions`` (N, 3), one sphere each."""
+    return Part('objects', SPHERE, np.asarray(positions, dtype=float).reshape(-1, 3),
+                (OBJECT_DIAMETER,) * 3, COLOURS['objects'])

@@ -17,6 +17,7 @@ from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import check_payload, GRAVITY
 from delta_balance.model.dynamics import cross
 from delta_balance.model.kinematics import inverse_kinematics
+from delta_balance.sim.belt_objects import BeltObjects
 from delta_balance.sim.bullet import pybullet, quiet
 from delta_balance.sim.frame import CompliantFrame
 from delta_balance.sim.urdf import (assemble, base_mass, build_delta, link_inertia, loop_gaps,
@@ -72,7 +73,8 @@ class DeltaSim:
     Headless unless ``gui``; as fast as possible unless ``real_time``, which paces
     :meth:`step` to the wall clock.  Use as a context manager, or call :meth:`close`.
     The base is pinned to the world (the force plate) unless ``frame`` gives the modes of a
-    compliant frame (a Frame, or a sequence of modes) to hang it from.
+    compliant frame (a Frame, or a sequence of modes) to hang it from.  ``objects`` are the
+    belts' objects in its world (BeltObjects), which each step moves.
     """
 
     def __init__(self, robot, payload=0.0, rate=1000.0, gui=False, real_time=False,
@@ -93,6 +95,7 @@ class DeltaSim:
                 constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
                 numSolverIterations=SOLVER_ITERATIONS, physicsClientId=self.client)
         self.payload = float(payload)
+        self.objects = BeltObjects(self.client)
         self.frame = None
         try:
             if frame is not None:
@@ -154,7 +157,9 @@ class DeltaSim:
         self.steps += 1
         if self.real_time:
             self._pace()
-        return self._read()
+        state = self._read()
+        self.objects.advance(self.time_step, state.platform_position)
+        return state
 
     @property
     def time(self):
@@ -175,6 +180,11 @@ class DeltaSim:
         frames = [state[:2] for state in states] + [platform]
         return LinkStates(positions=np.array([frame[0] for frame in frames]),
                           orientations=np.array([frame[1] for frame in frames]))
+
+    def platform_velocity(self):
+        """Return the platform's velocity in the world (m/s), its frame's motion with it."""
+        linear, _ = pybullet.getBaseVelocity(self.bodies.platform_id, physicsClientId=self.client)
+        return np.array(linear)
 
     def loop_gap(self):
         """Largest distance, m, between a rod's lower end and its point on the platform."""
