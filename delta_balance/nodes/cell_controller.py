@@ -71,6 +71,10 @@ class Unheard(CellError):
     """A node did not hear of a move, or its answer did not come."""
 
 
+class AllMissed(CellError):
+    """Every object sent was refused ``missed``: each passed before the robot could reach it."""
+
+
 class CellController(Node):
     """Goals, payload and planner settings out; planner, sim and monitor statuses in."""
 
@@ -209,7 +213,7 @@ class CellController(Node):
         object is seen, stamped then (this node's clock, which the sim's keeps to in real
         time), ``ahead`` kept ahead as for :meth:`play_cycles`.  One object comes first on
         its own, seen FIRST_LEAD s earlier: the planner's first plan of a belt searches its
-        gates.
+        gates, and warms its caches even when it ends too late for that object.
         A request refused ``missed`` is counted, not an error.  Returns the CycleReport of
         the ``count`` objects after that first one.
         """
@@ -235,7 +239,10 @@ class CellController(Node):
             return self._play_requests(requests, profile, max_shaking_force, progress,
                                        timeout, ahead, [seen for seen, _ in objects])
         self.wait_until_ready()
-        play(1, seed + 1, FIRST_LEAD)
+        try:
+            play(1, seed + 1, FIRST_LEAD)
+        except AllMissed as error:
+            self.get_logger().warning(f'the first object, sent to warm the planner up: {error}')
         return play(count, seed, STREAM_LEAD)
 
     def _play_requests(self, requests, profile, max_shaking_force, progress, timeout, ahead,
@@ -291,8 +298,8 @@ class CellController(Node):
             if progress is not None:
                 progress(index + 1, cycles, answer)
         answers = [answer for answer in log.answers if answer['message'] == Event.QUEUED]
-        if not answers:
-            raise CellError(f'every request was refused: {missed[-1]}')
+        if not answers:  # any other refusal has raised
+            raise AllMissed(f'every request was refused: {missed[-1]}')
         self.spin_until(lambda: log.read() and len(log.done) >= moves
                         and log.let_go(float(answers[-1][Key.RELEASE_TIME])),
                         f'{SIM} to finish the moves of the last cycle requests and let go',

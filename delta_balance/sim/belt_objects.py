@@ -22,8 +22,8 @@ class BeltObjects:
 
     def __init__(self, client):
         self.client = client
-        # handle -> [where it was put or let go (m), its belt's velocity (m/s), s since];
-        # the velocity None while the gripper holds it
+        # handle -> [where it was put or let go (m), its belt's velocity (m/s), s since,
+        # where it is now (m)]; the velocity None while the gripper holds it
         self._motions = {}
         self._visual = None
 
@@ -38,7 +38,7 @@ class BeltObjects:
                                           baseVisualShapeIndex=self._visual,
                                           basePosition=position.tolist(),
                                           physicsClientId=self.client)
-        self._motions[handle] = [position, np.array(velocity, dtype=float), 0.0]
+        self._motions[handle] = [position, np.array(velocity, dtype=float), 0.0, position]
         return handle
 
     def take(self, handle):
@@ -47,7 +47,8 @@ class BeltObjects:
 
     def let_go(self, handle):
         """Open the gripper on the object: it stays where it is."""
-        self._motions[handle] = [self.state(handle)[0], np.zeros(3), 0.0]
+        position = self.state(handle)[0]
+        self._motions[handle] = [position, np.zeros(3), 0.0, position]
 
     def remove(self, handle):
         del self._motions[handle]
@@ -64,16 +65,17 @@ class BeltObjects:
         return np.array(position), self._motions[handle][1]
 
     def positions(self):
-        """Return where every object is, (N, 3) m, in handle order."""
-        return np.array([self.state(handle)[0] for handle in self._motions]).reshape(-1, 3)
+        """Return where every object is, (N, 3) m, in handle order: as last moved, unqueried."""
+        return np.array([motion[3] for motion in self._motions.values()]).reshape(-1, 3)
 
     def advance(self, step, platform_position):
         """Move every object over ``step`` s: along its belt, or to the platform holding it."""
         for handle, motion in self._motions.items():
-            origin, velocity, elapsed = motion
+            origin, velocity, elapsed, _ = motion
             if velocity is not None and not velocity.any():
                 continue
             motion[2] = elapsed + step
-            position = platform_position if velocity is None else origin + motion[2] * velocity
-            pybullet.resetBasePositionAndOrientation(handle, np.asarray(position).tolist(),
-                                                     _IDENTITY, physicsClientId=self.client)
+            motion[3] = np.array(platform_position if velocity is None
+                                 else origin + motion[2] * velocity)
+            pybullet.resetBasePositionAndOrientation(handle, motion[3].tolist(), _IDENTITY,
+                                                     physicsClientId=self.client)
