@@ -285,7 +285,7 @@ def bad_cycle_requests(robot):
         ('a belt velocity not finite', cycle_message(pick, place, LIFT, OBJECT_MASS,
                                                      belt_velocity=(math.nan, 0.0, 0.0)),
          'not finite'),
-        ('a place on a belt', place_moving, "only the pick's twist"),
+        ('a place on a belt', place_moving, 'a place on a belt'),
         ('a belt too fast to ride', cycle_message(pick, place, LIFT, OBJECT_MASS,
                                                   belt_velocity=(0.0, 20.0, 0.0)), 'too fast'),
     ]

@@ -6,8 +6,9 @@ from delta_balance import PlanningError
 from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
 from delta_balance.planning.conveyor import (COLUMN_MARGIN, from_the_place, INTERCEPT_MARGIN,
                                              plan_belt_pick_place, plan_conveyor_cycle)
-from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, FRAME_MARGIN, LIFT,
-                                               OBJECT_MASS, plan_pick_place, standard_cycle)
+from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, FRAME_MARGIN, frame_settling,
+                                               LIFT, OBJECT_MASS, plan_pick_place,
+                                               standard_cycle)
 import numpy as np
 import pytest
 
@@ -250,3 +251,68 @@ def test_an_object_seen_upstream_is_met_once_it_is_in_reach(robot):
         assert np.all((alpha >= robot.position_min) & (alpha <= robot.position_max)) == inside
     with pytest.raises(PlanningError, match='out of reach over the next'):
         plan_belt_pick_place(robot, place, seen, -velocity, place, LIFT, OBJECT_MASS, BUDGET)
+
+
+@pytest.fixture(scope='module')
+def two_belt_cycle(robot):
+    """Plan the standard cycle with its place on a second belt, against the pick's flow."""
+    return plan_conveyor_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET,
+                               (0.0, SPEED, 0.0), place_velocity=PLACE_VELOCITY)
+
+
+PLACE_VELOCITY = np.array([0.0, -0.2, 0.0])  # m/s
+
+
+def test_a_place_on_a_second_belt_is_met_ridden_and_left_at_its_velocity(
+        robot, two_belt_cycle):
+    """
+    The carry sets down on the moving place, the gripper opens riding, the way back leaves.
+
+    From where the place has got to, at its belt's velocity; the frame as at rest.
+    """
+    _, place = standard_cycle(robot)
+    cycle = two_belt_cycle
+    carry, release, back = cycle.carry.plan, cycle.release, cycle.back.plan
+    assert cycle.place_wait is None  # com_arch: the frame still on arrival
+    assert carry.platform_positions[-1] == pytest.approx(place, abs=1e-9)
+    assert carry.platform_velocities[-1] == pytest.approx(PLACE_VELOCITY, abs=1e-9)
+    assert release.payload == 0.0 and release.duration == cycle.dwell
+    assert release.platform_positions == pytest.approx(
+        place + np.outer(release.t, PLACE_VELOCITY), abs=1e-9)
+    assert back.platform_positions[0] == pytest.approx(release.platform_positions[-1],
+                                                       abs=1e-9)
+    assert back.platform_velocities[0] == pytest.approx(PLACE_VELOCITY, abs=1e-9)
+    assert [stage.plan for stage in cycle.stages() if stage.name == 'dwell at place'] == \
+        [release]
+    assert cycle.frame_force <= BUDGET * (1.0 + FRAME_MARGIN)
+    tolerance = robot.frame.residual_tolerance
+    assert max(cycle.pick_residual, cycle.place_residual) <= tolerance * (1 + 1e-3)
+
+
+def test_the_two_belt_cycle_keeps_the_rate_and_the_simulated_frame(
+        robot, two_belt_cycle, com_arch_cycle):
+    """Newton's law on the compliant frame, the place moving too; the static cycle's rate."""
+    from delta_balance.commands.cycle import SIM_PERIODS
+    from delta_balance.sim.pick_place import simulate_cycle
+
+    assert two_belt_cycle.cycles_per_minute >= 0.9 * com_arch_cycle.cycles_per_minute
+    run = simulate_cycle(robot, two_belt_cycle, frame=robot.frame, periods=SIM_PERIODS)
+    assert run.peak_shaking_force == pytest.approx(two_belt_cycle.frame_force, rel=0.01)
+    assert run.worst_residual <= 1.5 * robot.frame.residual_tolerance
+
+
+def test_the_anchor_rides_the_place_belt_until_its_frame_has_settled(robot):
+    """Ruckig's ringing at the place: the tool rides with it as long as the frame settles."""
+    cycle = plan_conveyor_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET,
+                                (0.0, SPEED, 0.0), row='ruckig_conveyor',
+                                place_velocity=PLACE_VELOCITY)
+    carry, ride = cycle.carry.plan, cycle.place_wait.duration
+    assert frame_settling(robot)(carry.t, carry.shaking_force).time <= ride + 1e-12
+    assert ride == cycle.carry.settling.time  # and the cycle waits it
+    assert cycle.place_wait.platform_velocities == pytest.approx(
+        np.tile(PLACE_VELOCITY, (len(cycle.place_wait.t), 1)), abs=1e-9)
+    assert cycle.back.plan.platform_positions[0] == pytest.approx(
+        standard_cycle(robot)[1] + (ride + cycle.dwell) * PLACE_VELOCITY, abs=1e-6)
+    with pytest.raises(PlanningError, match='horizontally'):
+        plan_conveyor_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET,
+                            (0.0, SPEED, 0.0), place_velocity=(0.0, 0.1, 0.1))

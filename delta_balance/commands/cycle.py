@@ -16,6 +16,7 @@ import json
 import sys
 
 from delta_balance.cli import add_cycle_arguments, positive_float
+from delta_balance.errors import DeltaBalanceError
 from delta_balance.model.description import load_robot
 from delta_balance.planning.conveyor import plan_conveyor_cycle
 from delta_balance.planning.pick_place import (BELT_ROWS, CLEARANCE, DWELL, plan_cycle,
@@ -63,6 +64,9 @@ def add_arguments(parser):
     parser.add_argument('--conveyor-speed', type=float, default=None, metavar='M/S',
                         help='the pick on a belt along y at this speed, m/s: the rows that '
                              f'meet a moving object (default rows: {",".join(BELT_ROWS)})')
+    parser.add_argument('--place-conveyor-speed', type=float, default=0.0, metavar='M/S',
+                        help='with --conveyor-speed: the place on a second belt along y at '
+                             'this speed, m/s (default 0: at rest)')
     parser.add_argument('--json', action='store_true', help='print a JSON list of rows')
 
 
@@ -74,6 +78,9 @@ def run(args):
     pick = pick if args.pick is None else args.pick
     place = place if args.place is None else args.place
     belt = args.conveyor_speed is not None
+    if args.place_conveyor_speed and not belt:
+        raise DeltaBalanceError('--place-conveyor-speed needs --conveyor-speed (the rows '
+                                'that meet moving objects)')
     names = (BELT_ROWS if belt else ROWS) if args.profiles is None else args.profiles
     cycles = []
     for index, name in enumerate(names):  # a row can take minutes (com_arch's LPs)
@@ -83,14 +90,17 @@ def run(args):
         if belt:
             cycles.append(plan_conveyor_cycle(robot, pick, place, args.lift, args.object_mass,
                                               args.max_shaking_force,
-                                              (0.0, args.conveyor_speed, 0.0), **options))
+                                              (0.0, args.conveyor_speed, 0.0), **options,
+                                              place_velocity=(0.0, args.place_conveyor_speed,
+                                                              0.0)))
         else:
             cycles.append(plan_cycle(robot, pick, place, args.lift, args.object_mass,
                                      args.max_shaking_force, **options))
     table = [{**cycle.summary(), 'shaped_modes': shaped_modes(cycle)} for cycle in cycles]
     if belt:
         for row in table:
-            row['belt_speed'] = args.conveyor_speed
+            row.update(belt_speed=args.conveyor_speed,
+                       place_belt_speed=args.place_conveyor_speed)
     if args.sim:
         from delta_balance.sim.pick_place import simulate_cycle
 
@@ -112,6 +122,8 @@ def run(args):
           f'{np.round(place, 4).tolist()} m over {args.lift:g} m, {args.object_mass:g} kg '
           f'object, budget {args.max_shaking_force:g} N, dwell {args.dwell:g} s'
           + (f', the pick on a belt at {args.conveyor_speed:g} m/s along y' if belt else '')
+          + (f', the place on one at {args.place_conveyor_speed:g} m/s'
+             if args.place_conveyor_speed else '')
           + ('' if getattr(robot, 'frame', None) is not None else ', no frame (no settling)'))
     columns = COLUMNS + (SIM_COLUMNS + (BELT_SIM_COLUMNS if belt else ()) if args.sim else ())
     print('  ' + ' '.join(f'{title:{"<" if not style else ">"}{width}s}'

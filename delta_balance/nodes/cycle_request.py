@@ -115,6 +115,11 @@ def _belt_velocity(twists, entries):
         raise DeltaBalanceError(f"the pick's belt velocity {list(components[0][:3])} m/s is not "
                                 'horizontal: a belt moves in the base plane')
     del others[:2]  # the pick's linear x and y: the belt velocity
+    if len(components) > 1 and any(components[1][:3]):
+        raise DeltaBalanceError(
+            f'a place on a belt ({list(components[1][:3])} m/s) is not planned over the topics '
+            'yet: each request ends at rest, and none plans the way off a moving place to rest '
+            '(the steady cycle on two belts: delta-balance cycle --place-conveyor-speed)')
     if any(others):
         raise DeltaBalanceError("only the pick's twist linear x and y (the belt velocity, m/s) "
                                 f'are read; the other components must be 0: {components}')

@@ -48,6 +48,11 @@ WINDOW_HORIZON = 10.0
 WINDOW_RESOLUTION = 1e-3
 """s: how closely the instant the object leaves the reach is found."""
 RIDING = 'riding'
+MAX_PLACE_RIDES, PLACE_RIDE_GROWTH = 12, 1.1
+"""
+Ways back from a place on a belt planned, each after a ride there longer by at least this
+factor, for the frame's settling to fit in it.
+"""
 """The profile of the Plans of the tool riding with an object on a belt."""
 
 
@@ -59,16 +64,15 @@ def riding_plan(robot, start, velocity, duration, payload, rate=1000.0):
                               RIDING)
 
 
-def ride(robot, meet, velocity, settle, dwell, payload, object_mass, rate):
+def ride(robot, meet, velocity, settle, dwell, waiting, dwelling, rate):
     """
-    Return the Plans of the tool riding with its object from ``meet`` (m): (wait, grip).
+    Return the Plans of the tool riding a belt from ``meet`` (m): (wait, dwell).
 
-    ``wait`` (None if ``settle`` is 0) while the frame settles, with ``payload`` kg;
-    ``grip`` over the ``dwell`` as the gripper closes, the object's ``object_mass`` kg on.
+    ``wait`` (None if ``settle`` is 0) while the frame settles, carrying ``waiting`` kg;
+    then over the ``dwell`` as the gripper closes on the object or opens, ``dwelling`` kg.
     """
-    wait = riding_plan(robot, meet, velocity, settle, payload, rate) if settle > 0 else None
-    return wait, riding_plan(robot, meet + settle * velocity, velocity, dwell,
-                             payload + object_mass, rate)
+    wait = riding_plan(robot, meet, velocity, settle, waiting, rate) if settle > 0 else None
+    return wait, riding_plan(robot, meet + settle * velocity, velocity, dwell, dwelling, rate)
 
 
 def _arch_and_rides(arch_start, arch, settle, wait, grip):
@@ -79,43 +83,65 @@ def _arch_and_rides(arch_start, arch, settle, wait, grip):
 
 
 def plan_conveyor_cycle(robot, pick, place, lift, object_mass, max_shaking_force, velocity,
-                        row='com_arch', dwell=DWELL, rate=1000.0, clearance=CLEARANCE):
+                        row='com_arch', dwell=DWELL, rate=1000.0, clearance=CLEARANCE,
+                        place_velocity=None):
     """
     Plan the steady cycle with its pick on a belt at ``velocity`` (m/s): a Cycle.
 
     The tool meets each object at ``pick`` (m) and rides with it for the frame's settling
-    and the ``dwell``; ``place`` is at rest.  Arches over ``lift`` by ``row`` (one of
-    pick_place.BELT_ROWS), the budget ``max_shaking_force`` (N) on the frame as plan_cycle
-    holds it.  Refuses a belt velocity that is not level and finite, and a ride that leaves
-    the workspace or breaks a joint limit.
+    and the ``dwell``; ``place`` is at rest, or on a second belt at ``place_velocity``, where
+    the tool sets the object down moving with it and rides the same way.  Arches over
+    ``lift`` by ``row`` (one of pick_place.BELT_ROWS), the budget ``max_shaking_force`` (N)
+    on the frame as plan_cycle holds it.  Refuses a belt velocity that is not level and
+    finite, and a ride that leaves the workspace or breaks a joint limit.
     """
     velocity = belt_velocity('belt velocity', velocity)
-    back_arch = make_arch(robot, place, pick, lift, None, velocity)
+    place_velocity = belt_velocity('place belt velocity', np.zeros(3) if place_velocity is None
+                                   else place_velocity)
     check_payload(robot, object_mass)
     dwell = as_positive('dwell', dwell)
     force = as_positive('max_shaking_force', max_shaking_force)
     options = {'row': row, 'rate': rate, 'clearance': as_positive('clearance', clearance)}
     frame, on_frame = robot.frame, row in FRAME_ROWS and robot.frame is not None
+    moving_place = bool(place_velocity.any())
 
     def cycle_at(budget):
-        into_back = None
-        for _ in range(1 + STEADY_ITERATIONS if on_frame else 1):
-            back = plan_arch(robot, back_arch, 0.0, budget, **options,
-                             ringing=into_back if on_frame else None)
+        # The way back leaves the place where the ride there ends, which needs the carry's
+        # settling: planned again, riding longer each time, until the frame settles in it.
+        into_back, place_settle = None, 0.0
+        for iteration in range(MAX_PLACE_RIDES):
+            back = plan_arch(robot, make_arch(robot, place + (place_settle + dwell)
+                                              * place_velocity, pick, lift, place_velocity,
+                                              velocity),
+                             0.0, budget, **options, ringing=into_back if on_frame else None)
             settle = back.settling.time
             wait, grip = ride(robot, pick, velocity, settle, dwell, 0.0, object_mass, rate)
-            leave = grip.platform_positions[-1]
             into_carry = None if frame is None else ringing_after(
                 frame, _arch_and_rides(0.0, back.plan, settle, wait, grip),
                 back.motion_time + settle + dwell, into_back)
-            carry = plan_arch(robot, make_arch(robot, leave, place, lift, velocity, None),
+            carry = plan_arch(robot, make_arch(robot, grip.platform_positions[-1], place, lift,
+                                               velocity, place_velocity),
                               object_mass, budget, **options,
                               ringing=into_carry if on_frame else None)
+            settled = carry.settling.time <= place_settle or not moving_place
+            if moving_place:
+                place_settle = place_settle if settled else max(
+                    carry.settling.time, PLACE_RIDE_GROWTH * place_settle)
+                carry = replace(carry, settling=replace(carry.settling, time=place_settle))
+            place_wait, release = ride(robot, place, place_velocity, place_settle, dwell,
+                                       object_mass, 0.0, rate) if moving_place else (None, None)
             if frame is not None:
-                into_back = ringing_after(frame, [(0.0, carry.plan)], carry.motion_time
-                                          + carry.settling.time + dwell, into_carry)
+                into_back = ringing_after(
+                    frame, _arch_and_rides(0.0, carry.plan, place_settle, place_wait, release)
+                    if moving_place else [(0.0, carry.plan)],
+                    carry.motion_time + carry.settling.time + dwell, into_carry)
+            if settled and iteration >= (STEADY_ITERATIONS if on_frame else 0):
+                break
+        else:
+            raise PlanningError(f'the frame settles longer at the place on its belt each time '
+                                f'the way back is planned: last {place_settle:.4f} s')
         cycle = Cycle(row, float(dwell), force, carry, back, budget=budget, wait=wait,
-                      grip=grip)
+                      grip=grip, place_wait=place_wait, release=release)
         if frame is None:
             return cycle
         periods = 1 if on_frame else 2
@@ -223,7 +249,8 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
         settle = to_pick.settling.time
         _check_in_reach(robot, pick, velocity, entry, target, target + settle + dwell
                         + COLUMN_MARGIN)
-        wait, grip = ride(robot, meet, velocity, settle, dwell, payload, object_mass, rate)
+        wait, grip = ride(robot, meet, velocity, settle, dwell, payload, payload + object_mass,
+                          rate)
         lead = target - to_pick.motion_time
         keep_latest(_LAST_ARRIVALS, key, to_pick.motion_time)
         into_place = None if frame is None else ringing_after(

@@ -205,7 +205,8 @@ class Cycle:
     ``carry`` goes from the pick to the place with the object, ``back`` returns empty;
     ``approach`` (or None) brings the robot from where it was to the pick, once.  A pick on
     a belt (planning/conveyor.py) is not at rest: ``wait`` and ``grip`` are the Plans of the
-    tool riding with the object while the frame settles and while the gripper closes.
+    tool riding with the object while the frame settles and while the gripper closes; a
+    place on a belt too: ``place_wait`` and ``release``, the gripper opening.
     """
 
     row: str
@@ -220,6 +221,8 @@ class Cycle:
     frame_force: float = None
     wait: object = None
     grip: object = None
+    place_wait: object = None
+    release: object = None
 
     @property
     def motion_time(self):
@@ -262,8 +265,9 @@ class Cycle:
         stages, clock = [], 0.0
         # the gripper holds the object from its closing at the pick to its opening at the place
         parts = (('dwell at pick', self.dwell, self.carry.payload, self.grip), self.carry,
-                 ('settle at place', self.carry.settling.time, self.carry.payload, None),
-                 ('dwell at place', self.dwell, 0.0, None), self.back,
+                 ('settle at place', self.carry.settling.time, self.carry.payload,
+                  self.place_wait),
+                 ('dwell at place', self.dwell, 0.0, self.release), self.back,
                  ('settle at pick', self.back.settling.time, 0.0, self.wait))
         for part in parts:
             if isinstance(part, ArchMove):
