@@ -164,6 +164,21 @@ def test_the_cycle_command_on_a_belt_times_and_runs_its_rows(capsys):
     assert 'at rest only' in capsys.readouterr().err
 
 
+def test_the_cycle_command_puts_the_place_on_a_second_belt(capsys):
+    """--place-conveyor-speed: the steady cycle on two belts; without a pick belt, refused."""
+    from delta_balance.cli import main
+
+    assert main(['cycle', '--conveyor-speed', '0.3', '--place-conveyor-speed', '-0.2',
+                 '--profiles', 'com_arch', '--json']) in (0, None)
+    row, = json.loads(capsys.readouterr().out)
+    assert (row['belt_speed'], row['place_belt_speed']) == (0.3, -0.2)
+    assert row['peak_frame_force'] <= BUDGET * (1.0 + FRAME_MARGIN)
+    with pytest.raises(SystemExit) as refused:
+        main(['cycle', '--place-conveyor-speed', '0.2'])
+    assert refused.value.code == 2
+    assert '--place-conveyor-speed needs --conveyor-speed' in capsys.readouterr().err
+
+
 def test_a_request_meets_the_object_where_the_belt_has_brought_it(robot):
     """
     Closed form: the object seen at p0 at the start is at p0 + v t; the arch ends there.
