@@ -6,8 +6,9 @@ from delta_balance import PlanningError
 from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
 from delta_balance.planning.conveyor import (COLUMN_MARGIN, from_the_place, INTERCEPT_MARGIN,
                                              plan_belt_pick_place, plan_conveyor_cycle)
-from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, FRAME_MARGIN, frame_settling,
-                                               LIFT, OBJECT_MASS, plan_pick_place,
+from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, frame_force, FRAME_MARGIN,
+                                               frame_settling, LIFT, OBJECT_MASS,
+                                               pick_place_timeline, plan_pick_place,
                                                standard_cycle)
 import numpy as np
 import pytest
@@ -331,3 +332,26 @@ def test_the_anchor_rides_the_place_belt_until_its_frame_has_settled(robot):
     with pytest.raises(PlanningError, match='horizontally'):
         plan_conveyor_cycle(robot, *standard_cycle(robot), LIFT, OBJECT_MASS, BUDGET,
                             (0.0, SPEED, 0.0), place_velocity=(0.0, 0.1, 0.1))
+
+
+def test_a_request_from_a_ringing_frame_is_planned_on_the_ringing_its_wait_leaves(robot):
+    """
+    The arch onto the object starts after its wait, on the frame's ringing as it leaves it.
+
+    So little of the budget is cut to keep the frame within it.  Planned on the ringing at
+    the request's start, the arch met the ringing in another phase and the request lost
+    2-8 % of its budget to the excess.
+    """
+    pick, place = standard_cycle(robot)
+    velocity = np.array([0.0, SPEED, 0.0])
+    previous = plan_belt_pick_place(robot, place, pick - 0.2 * velocity, velocity, place, LIFT,
+                                    OBJECT_MASS, BUDGET)
+    ringing = previous.ringing_at_end(robot.frame)
+    for offset in (-0.04, 0.0, 0.04):  # across the belt
+        request = plan_belt_pick_place(robot, place, pick + [offset, -0.1, 0.0], velocity,
+                                       place, LIFT, OBJECT_MASS, BUDGET, ringing=ringing,
+                                       guess=previous.to_pick.motion_time)
+        assert request.lead > 0.0 and request.ringing is ringing
+        assert frame_force(robot.frame, *pick_place_timeline(request, 1), ringing) <= \
+            BUDGET * (1.0 + FRAME_MARGIN)
+        assert request.budget >= 0.985 * BUDGET

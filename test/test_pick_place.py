@@ -118,6 +118,21 @@ def test_without_a_frame_or_within_it_the_budget_is_the_force():
                                FORCE).budget == FORCE
 
 
+def test_on_the_frame_the_first_budget_tried_is_the_one_given_and_cut_from_there():
+    tried = []
+
+    def plan_at(budget):
+        tried.append(budget)
+        return Planned(budget, 1.02 * budget)
+
+    planned = within_frame_budget(plan_at, FORCE, on_frame=True, first=0.99 * FORCE)
+    assert tried[0] == 0.99 * FORCE and planned.frame_force <= FORCE * (1 + FRAME_MARGIN)
+    assert tried[1] == pytest.approx(FORCE / 1.02)  # cut by the excess, as from the force
+    tried.clear()
+    within_frame_budget(plan_at, FORCE, on_frame=True, first=2.0 * FORCE)
+    assert tried[0] == FORCE  # never above it
+
+
 def test_every_row_keeps_the_budget(cycles):
     assert set(cycles) >= {'platform_quintic', 'platform_bangbang', 'ruckig', 'com_bangbang',
                            'blended'}

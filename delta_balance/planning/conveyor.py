@@ -19,6 +19,7 @@ brings it; :func:`belt_objects` draws a camera's objects for a cell controller.
 from dataclasses import replace
 
 from delta_balance.model.description import check_payload
+from delta_balance.model.frame_response import free_response
 from delta_balance.model.kinematics import (inverse_kinematics, joint_rates, leg_geometry,
                                             UnreachableError)
 from delta_balance.planning.arch import belt_velocity, make_arch
@@ -38,6 +39,11 @@ its start for what it is shorter: a guess a little short would otherwise plan it
 """
 MAX_AIMS = 4
 """Arches aimed at a moving object, each at the last one's duration, before it is refused."""
+LEAD_TOLERANCE = 5e-4
+"""
+s: an arch onto a moving object on a ringing frame is aimed again if its wait at the start
+is off the one it was planned on by more (the ringing's phase at its start, 11 deg at 60 Hz).
+"""
 COLUMN_MARGIN = 0.1
 """
 s an object is in reach before the tool meets it and after the tool leaves it, at the least
@@ -193,6 +199,12 @@ def belt_objects(count, seed, pick, velocity, spacing, look, first=0.0):
 
 _LAST_ARRIVALS = {}
 """The duration of the last arch onto a belt by row and payload: the next one's guess."""
+_LAST_CUTS = {}
+"""
+The share of the budget that the last request off a belt on a ringing frame kept, by row and
+payload: the next such tries it, CUT_RISE more, first (the ringing cuts alike requests alike).
+"""
+CUT_RISE = 0.005
 
 
 def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
@@ -235,17 +247,23 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
             target = max(entry, 0.0 if aim is None else aim * (1.0 + INTERCEPT_MARGIN))
             meet = pick + target * velocity
             _check_in_reach(robot, pick, velocity, entry, target, target)
+            # the arch starts after the wait, on the ringing as the wait leaves it
+            wait = target - (0.0 if aim is None else aim)
             to_pick = plan_arch(robot, make_arch(robot, start, meet, lift, None, velocity),
-                                payload, budget, **options, ringing=ringing)
+                                payload, budget, **options,
+                                ringing=_rung(frame, ringing, wait))
             if not velocity.any():  # a belt at rest: the object waits where it is
                 target = to_pick.motion_time
                 break
-            if aim is not None and to_pick.motion_time <= target:
+            lead = target - to_pick.motion_time
+            if aim is not None and lead >= 0.0 and (
+                    ringing is None or abs(lead - wait) <= LEAD_TOLERANCE):
                 break
             aim = to_pick.motion_time
         else:
-            raise PlanningError(f'the arch onto the object on the belt, aimed {MAX_AIMS} '
-                                f'times, came out longer each time: last {aim:.4f} s')
+            if lead < 0.0:
+                raise PlanningError(f'the arch onto the object on the belt, aimed {MAX_AIMS} '
+                                    f'times, came out longer each time: last {aim:.4f} s')
         settle = to_pick.settling.time
         _check_in_reach(robot, pick, velocity, entry, target, target + settle + dwell
                         + COLUMN_MARGIN)
@@ -266,7 +284,19 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
         return replace(request, frame_force=frame_force(
             frame, *pick_place_timeline(request, 1 if on_frame else 2), ringing))
 
-    return within_frame_budget(request_at, force, on_frame)
+    if ringing is None:
+        return within_frame_budget(request_at, force, on_frame)
+    request = within_frame_budget(request_at, force, on_frame,
+                                  first=force * _LAST_CUTS.get(key, 1.0) * (1.0 + CUT_RISE))
+    keep_latest(_LAST_CUTS, key, request.budget / force)
+    return request
+
+
+def _rung(frame, ringing, wait):
+    """Return the FrameState ``ringing`` after ``wait`` s of free vibration (None: none)."""
+    if ringing is None or wait <= 0.0:
+        return ringing
+    return free_response(frame, [0.0, wait], ringing).end_state
 
 
 def check_belt_speed(robot, pick, velocity):

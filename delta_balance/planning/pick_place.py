@@ -352,7 +352,7 @@ def shaking_timeline(timed_plans, end):
     return t[keep], np.concatenate(force)[keep], np.concatenate(mass)[keep]
 
 
-def within_frame_budget(plan_at, max_shaking_force, on_frame=False):
+def within_frame_budget(plan_at, max_shaking_force, on_frame=False, first=None):
     """
     Return ``plan_at(budget)`` at the largest budget whose frame force is within the budget.
 
@@ -360,7 +360,8 @@ def within_frame_budget(plan_at, max_shaking_force, on_frame=False):
     ``plan_at`` returns (None without a frame) at most ``max_shaking_force`` too.  A row that
     plans ``on_frame`` (FRAME_ROWS) keeps the budget on the frame itself, each arch from
     rest: only the ringing that one arch leaves into the next can add to it, and the budget
-    is cut by the excess, until the force is within the budget + FRAME_MARGIN.
+    is cut by the excess, until the force is within the budget + FRAME_MARGIN.  It tries
+    ``first`` (N, default ``max_shaking_force``) first: requests alike need cuts alike.
 
     The frame's force grows about as the budget does: the search starts one step below the
     first excess in that ratio and ends in brentq, to BUDGET_TOLERANCE.  It can jump, where
@@ -368,7 +369,7 @@ def within_frame_budget(plan_at, max_shaking_force, on_frame=False):
     brentq then ends at the jump, and the largest budget tried below it is the answer.
     """
     if on_frame:
-        budget = max_shaking_force
+        budget = max_shaking_force if first is None else min(first, max_shaking_force)
         for _ in range(MAX_TIGHTENINGS):
             planned = plan_at(budget)
             peak = planned.frame_force
