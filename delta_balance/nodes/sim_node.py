@@ -218,8 +218,7 @@ class SimNode(Node):
         """
         Step at absolute due times; a late step runs at once (catch-up), never skipped.
 
-        Not in real time, it steps back to back; both let the executor's thread in between
-        (a trajectory that waits for it starts late).
+        Not in real time, it steps back to back, letting the executor's thread in between.
         """
         period = 1.0 / self.rate
         first_due = time.perf_counter()
@@ -234,8 +233,6 @@ class SimNode(Node):
                     self._stop.wait(-lateness)
                     continue
                 self._step(late=lateness > period)
-                if lateness > period:  # catching up: the executor's thread takes trajectories
-                    time.sleep(0.0)
         except Exception as error:  # the node must not outlive its physics
             if self.context.ok():
                 self._failure = error
