@@ -5,7 +5,8 @@ import json
 from delta_balance import PlanningError
 from delta_balance.model.kinematics import inverse_kinematics, UnreachableError
 from delta_balance.planning.conveyor import (COLUMN_MARGIN, from_the_place, INTERCEPT_MARGIN,
-                                             plan_belt_pick_place, plan_conveyor_cycle)
+                                             PLACE_TOLERANCE, plan_belt_pick_place,
+                                             plan_conveyor_cycle)
 from delta_balance.planning.pick_place import (BUDGET, CLEARANCE, frame_force, FRAME_MARGIN,
                                                frame_settling, LIFT, OBJECT_MASS,
                                                pick_place_timeline, plan_pick_place,
@@ -355,3 +356,37 @@ def test_a_request_from_a_ringing_frame_is_planned_on_the_ringing_its_wait_leave
         assert frame_force(robot.frame, *pick_place_timeline(request, 1), ringing) <= \
             BUDGET * (1.0 + FRAME_MARGIN)
         assert request.budget >= 0.985 * BUDGET
+
+
+def test_a_request_sets_its_object_down_on_a_place_riding_a_second_belt(robot):
+    """
+    Closed form: the place's spot, at q0 at the start on a belt at w, is at q0 + w t.
+
+    The carry ends there moving at w, the tool rides with it as the gripper opens, and the
+    request's one trajectory ends so, moving.  At w = 0 it is the static place's request.
+    """
+    pick, place = standard_cycle(robot)
+    velocity, place_velocity = np.array([0.0, SPEED, 0.0]), np.array([0.0, -0.2, 0.0])
+    spot = place - 1.0 * place_velocity  # on its way in
+    request = plan_belt_pick_place(robot, place, pick - 0.2 * velocity, velocity, spot, LIFT,
+                                   OBJECT_MASS, BUDGET, place_velocity=place_velocity)
+    carry, release = request.to_place.plan, request.release
+    arrive = request.to_place_start + request.to_place.motion_time
+    assert carry.platform_positions[-1] == pytest.approx(spot + arrive * place_velocity,
+                                                         abs=PLACE_TOLERANCE)
+    assert carry.platform_velocities[-1] == pytest.approx(place_velocity, abs=1e-9)
+    assert request.release_time == pytest.approx(arrive + request.to_place.settling.time)
+    assert release.payload == 0.0 and release.duration == request.dwell
+    assert release.platform_positions == pytest.approx(
+        spot + np.outer(request.release_time + release.t, place_velocity), abs=PLACE_TOLERANCE)
+    (_, start, plan, _), = request.trajectories
+    assert start == request.lead
+    assert plan.duration == pytest.approx(request.duration - request.lead, abs=1e-9)
+    assert plan.platform_velocities[-1] == pytest.approx(place_velocity, abs=1e-9)
+    assert request.frame_force <= BUDGET * (1.0 + FRAME_MARGIN)
+    still = plan_belt_pick_place(robot, place, pick - 0.2 * velocity, velocity, place, LIFT,
+                                 OBJECT_MASS, BUDGET, place_velocity=(0.0, 0.0, 0.0),
+                                 guess=request.to_pick.motion_time)
+    again = plan_belt_pick_place(robot, place, pick - 0.2 * velocity, velocity, place, LIFT,
+                                 OBJECT_MASS, BUDGET, guess=request.to_pick.motion_time)
+    assert still.release is None and still.duration == again.duration

@@ -39,6 +39,11 @@ its start for what it is shorter: a guess a little short would otherwise plan it
 """
 MAX_AIMS = 4
 """Arches aimed at a moving object, each at the last one's duration, before it is refused."""
+MAX_PLACE_AIMS, PLACE_TOLERANCE = 8, 2e-5
+"""
+Carries aimed at a place on a belt, each at the last one's duration, until the place is
+within PLACE_TOLERANCE (m) of where the carry ends.
+"""
 LEAD_TOLERANCE = 5e-4
 """
 s: an arch onto a moving object on a ringing frame is aimed again if its wait at the start
@@ -209,7 +214,8 @@ CUT_RISE = 0.005
 
 def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
                          max_shaking_force, row='com_arch', payload=0.0, dwell=DWELL,
-                         rate=1000.0, clearance=CLEARANCE, ringing=None, guess=None):
+                         rate=1000.0, clearance=CLEARANCE, ringing=None, guess=None,
+                         place_velocity=None):
     """
     Plan one pick and place of an object riding a belt at ``velocity`` (m/s): a PickPlace.
 
@@ -221,11 +227,16 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
     is aimed again at its own duration.  An object not yet in reach (a camera sees it
     upstream) is met COLUMN_MARGIN after it is, and ``clearance`` in (com_arch's column
     about it).  The tool rides with the object while the frame settles and the gripper
-    closes (:func:`ride`), then carries it to the static ``place``; ``payload``,
-    ``ringing`` and the budget as in plan_pick_place.
+    closes (:func:`ride`), then carries it to ``place``.  A place on a second belt at
+    ``place_velocity`` is at ``place`` at t = 0: the carry sets the object down where that
+    belt has brought the place (:func:`_onto_place`), moving with it, and the tool rides
+    with it while the frame settles and the gripper opens; the request ends so, moving.
+    ``payload``, ``ringing`` and the budget as in plan_pick_place.
     Refuses a belt faster than the joints can ride with at the pick, and ``missed: ...``
     where the ride would leave the robot's reach, saying when the object leaves it.
     """
+    place_velocity = belt_velocity('place belt velocity', np.zeros(3) if place_velocity is None
+                                   else place_velocity)
     velocity = belt_velocity('belt velocity', velocity)
     start, pick = as_point('start', start), as_point('pick', pick)
     check_belt_speed(robot, pick, velocity)
@@ -274,11 +285,18 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
         into_place = None if frame is None else ringing_after(
             frame, _arch_and_rides(lead, to_pick.plan, settle, wait, grip),
             target + settle + dwell, ringing)
-        to_place = plan_arch(robot, make_arch(robot, grip.platform_positions[-1], place, lift,
-                                              velocity, None), payload + object_mass, budget,
-                             **options, ringing=into_place if on_frame else None)
+        to_place, spot = _onto_place(
+            robot, grip.platform_positions[-1], velocity, target + settle + dwell, place,
+            place_velocity, lambda arch: plan_arch(robot, arch, payload + object_mass, budget,
+                                                   **options,
+                                                   ringing=into_place if on_frame else None),
+            lift)
+        place_wait, release = ride(robot, spot, place_velocity, to_place.settling.time, dwell,
+                                   payload + object_mass, payload, rate) \
+            if place_velocity.any() else (None, None)
         request = PickPlace(to_pick, to_place, float(dwell), float(object_mass), budget,
-                            ringing=ringing, lead=lead, wait=wait, grip=grip)
+                            ringing=ringing, lead=lead, wait=wait, grip=grip,
+                            place_wait=place_wait, release=release)
         if frame is None:
             return request
         return replace(request, frame_force=frame_force(
@@ -290,6 +308,28 @@ def plan_belt_pick_place(robot, start, pick, velocity, place, lift, object_mass,
                                   first=force * _LAST_CUTS.get(key, 1.0) * (1.0 + CUT_RISE))
     keep_latest(_LAST_CUTS, key, request.budget / force)
     return request
+
+
+def _onto_place(robot, leave, velocity, leave_time, place, place_velocity, plan, lift):
+    """
+    Return the carry, an ArchMove by ``plan(arch)``, and the place's spot where it ends (m).
+
+    The carry leaves ``leave`` (m) at ``leave_time`` s, moving at ``velocity``.  A place on
+    a belt at ``place_velocity`` is at ``place`` at 0: the carry is aimed where the belt has
+    brought it when the carry ends, again at each carry's duration until that is within
+    PLACE_TOLERANCE of the aim along the belt.
+    """
+    if not place_velocity.any():
+        return plan(make_arch(robot, leave, place, lift, velocity, None)), place
+    speed, aim = float(np.linalg.norm(place_velocity)), 0.0
+    for _ in range(MAX_PLACE_AIMS):
+        spot = place + (leave_time + aim) * place_velocity
+        carry = plan(make_arch(robot, leave, spot, lift, velocity, place_velocity))
+        if abs(carry.motion_time - aim) * speed <= PLACE_TOLERANCE:
+            return carry, spot
+        aim = carry.motion_time
+    raise PlanningError(f'the carry onto the place on its belt, aimed {MAX_PLACE_AIMS} times, '
+                        f'ends {1e3 * abs(carry.motion_time - aim) * speed:.3f} mm off it')
 
 
 def _rung(frame, ringing, wait):

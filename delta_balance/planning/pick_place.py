@@ -465,7 +465,8 @@ class PickPlace:
     row of FRAME_ROWS, once from the ``ringing`` (a FrameState) that the frame starts with.
     A pick on a belt (planning/conveyor.py) waits ``lead`` s at the start, for the object to
     come where the arch meets it, and ``wait`` and ``grip`` are the Plans of the tool riding
-    with it while the frame settles and while the gripper closes.
+    with it while the frame settles and while the gripper closes; on a place on a belt,
+    ``place_wait`` and ``release`` while the frame settles and while it opens.
     """
 
     to_pick: ArchMove
@@ -478,6 +479,8 @@ class PickPlace:
     lead: float = 0.0
     wait: object = None
     grip: object = None
+    place_wait: object = None
+    release: object = None
 
     def ringing_at_end(self, frame):
         """Return the FrameState at ``duration``: what the next request starts with."""
@@ -518,8 +521,8 @@ class PickPlace:
         """
         Return (name, start, Plan, payload) of each trajectory for the robot, in order.
 
-        Each move at rest to rest; on a belt the arch onto the object, the rides and the
-        carry as one, since they meet moving.
+        Each move at rest to rest; on a belt the arch onto the object, the rides, the carry
+        (and the rides on a place's belt) as one, since they meet moving.
         """
         if self.grip is None:
             return tuple((name, start, move.plan, move.payload)
@@ -532,7 +535,10 @@ class PickPlace:
         """Return (start, Plan) of the moves and the rides on a belt, in order."""
         rides = (() if self.wait is None else ((self.attach_time - self.wait.duration,
                                                 self.wait),)) + \
-            (() if self.grip is None else ((self.attach_time, self.grip),))
+            (() if self.grip is None else ((self.attach_time, self.grip),)) + \
+            (() if self.place_wait is None else ((self.release_time - self.place_wait.duration,
+                                                  self.place_wait),)) + \
+            (() if self.release is None else ((self.release_time, self.release),))
         return tuple(sorted([(start, move.plan) for _, start, move in self.moves] + list(rides),
                             key=lambda timed: timed[0]))
 
