@@ -59,12 +59,12 @@ WINDOW_HORIZON = 10.0
 WINDOW_RESOLUTION = 1e-3
 """s: how closely the instant the object leaves the reach is found."""
 RIDING = 'riding'
+"""The profile of the Plans of the tool riding with an object on a belt."""
 MAX_PLACE_RIDES, PLACE_RIDE_GROWTH = 12, 1.1
 """
 Ways back from a place on a belt planned, each after a ride there longer by at least this
 factor, for the frame's settling to fit in it.
 """
-"""The profile of the Plans of the tool riding with an object on a belt."""
 
 
 def riding_plan(robot, start, velocity, duration, payload, rate=1000.0):
@@ -325,11 +325,12 @@ def _onto_place(robot, leave, velocity, leave_time, place, place_velocity, plan,
     for _ in range(MAX_PLACE_AIMS):
         spot = place + (leave_time + aim) * place_velocity
         carry = plan(make_arch(robot, leave, spot, lift, velocity, place_velocity))
-        if abs(carry.motion_time - aim) * speed <= PLACE_TOLERANCE:
+        off = abs(carry.motion_time - aim) * speed  # m along the belt from the place
+        if off <= PLACE_TOLERANCE:
             return carry, spot
         aim = carry.motion_time
     raise PlanningError(f'the carry onto the place on its belt, aimed {MAX_PLACE_AIMS} times, '
-                        f'ends {1e3 * abs(carry.motion_time - aim) * speed:.3f} mm off it')
+                        f'still ends {1e3 * off:.3f} mm off it')
 
 
 def _rung(frame, ringing, wait):
