@@ -3,9 +3,11 @@
 from types import SimpleNamespace
 
 from delta_balance.errors import DeltaBalanceError
-from delta_balance.planning.pick_place import (frame_force, FRAME_MARGIN,
-                                               pick_place_timeline, plan_pick_place)
-from delta_balance.planning.planner_queue import (ALLOWANCE_FACTOR, ANSWER_LAG, CYCLE_LEAD,
+from delta_balance.planning.pick_place import (BUDGET, frame_force, FRAME_MARGIN, LIFT,
+                                               OBJECT_MASS, pick_place_timeline,
+                                               plan_pick_place, standard_cycle)
+from delta_balance.planning.planner_queue import (ALLOWANCE_FACTOR, ANSWER_LAG, BELT_LEAD,
+                                                  CYCLE_LEAD,
                                                   CycleChain, IN_FLIGHT_GRACE, MissedStart,
                                                   NotReady, plan_request, PLANNING_ALLOWANCE,
                                                   PLANNING_TIMES_KEPT, PlanningQueue,
@@ -375,8 +377,9 @@ def test_a_request_that_missed_its_ringing_is_planned_again_from_rest(robot, clo
     late = frame_force(robot.frame, *pick_place_timeline(request, 1),
                        chain.ringing_at(late_ns, 40.0, 0.0))
     assert late > 40.0 * (1.0 + FRAME_MARGIN)
-    with pytest.raises(MissedStart, match=f'pushing on the frame by {late:.1f} N'):
+    with pytest.raises(MissedStart, match=f'pushing on the frame by {late:.1f} N') as missed:
         chain.queue(request, planned_ns, 40.0, 0.0)
+    assert missed.value.from_rest
     assert chain.cycle_end == queued_end  # nothing queued
     rest_ns, key = chain.request_key(*arguments, from_rest=True)
     assert_first_at_rest(chain, late_ns, rest_ns)
@@ -384,6 +387,34 @@ def test_a_request_that_missed_its_ringing_is_planned_again_from_rest(robot, clo
     rested = plan_request(robot, *key)
     assert chain.queue(rested, rest_ns, 40.0, 0.0) == (rest_ns, rested.frame_force)
     assert rested.frame_force <= 40.0 * (1.0 + FRAME_MARGIN)
+
+
+def test_a_belt_request_that_missed_its_start_is_planned_again_from_a_later_start(robot,
+                                                                                  clock):
+    """
+    Its object moves on: not from rest, seconds later, but on the ringing at a new start.
+
+    That start is BELT_LEAD and the warm allowance from now, after the queued moves.
+    """
+    chain = CycleChain(robot, clock.now_ns, clock.monotonic)
+    pick, place = standard_cycle(robot)
+    velocity = np.array([0.0, 0.3, 0.0])
+    chain.queue(plan_pick_place(robot, place, pick, place, LIFT, OBJECT_MASS, BUDGET,
+                                row='com_arch'), clock.ns + LEAD_NS, BUDGET, 0.0)
+    seen_ns = clock.ns  # where the camera saw the object
+    arguments = (place, pick, place, LIFT, OBJECT_MASS, BUDGET, 'com_arch', 0.0, 0.05, 1000.0,
+                 (velocity, seen_ns))
+    planned_ns, key = chain.request_key(*arguments)
+    request = plan_request(robot, *key)
+    clock.ns = planned_ns  # the planning took all the lead
+    with pytest.raises(MissedStart, match='meet its object on the belt') as missed:
+        chain.queue(request, planned_ns, BUDGET, 0.0)
+    assert not missed.value.from_rest
+    again_ns, again = chain.request_key(*arguments, from_rest=missed.value.from_rest)
+    assert again_ns >= clock.ns + round(BELT_LEAD * NS)
+    assert again[-1] == ringing_key(chain.ringing_at(again_ns, BUDGET, 0.0))
+    assert again[-1] is not None  # on the frame's ringing, as a chain plans
+    assert again[1] == pytest.approx(pick + velocity * (again_ns - seen_ns) / NS, abs=1e-9)
 
 
 def test_a_frame_at_rest_or_absent_is_at_rest_at_once(robot, clock, chain):

@@ -265,8 +265,9 @@ class PlannerNode(Node):
 
         At ``planned_ns``, the start it was planned for, unless the planning did not keep up.
         A request planned in the worker from ``since`` (monotonic s; None: from the cache)
-        tells the chain how long its profile takes to plan.  One planned on a ringing whose
-        start it missed is planned again, from rest.
+        tells the chain how long its profile takes to plan.  One that cannot start as
+        planned is planned again, as MissedStart says: from rest, or on a belt from a later
+        start.
         """
         if since is not None:
             self._chain.took(values[Key.PROFILE], time.monotonic() - since)
@@ -276,9 +277,9 @@ class PlannerNode(Node):
                 request, planned_ns, values['max_shaking_force'], self._payload,
                 values[Key.PROFILE])
         except MissedStart as missed:
-            self.get_logger().info(f'cycle request {values[Key.CYCLE_ID]} planned again, from '
-                                   f'rest: {missed}')
-            self._plan_cycle(values, arguments, from_rest=True)
+            self.get_logger().info(f'cycle request {values[Key.CYCLE_ID]} planned again'
+                                   f'{", from rest" if missed.from_rest else ""}: {missed}')
+            self._plan_cycle(values, arguments, from_rest=missed.from_rest)
             return
         values.update(**{Key.START_TIME: start_ns / support.NANOSECONDS,
                          Key.DURATION: request.duration, Key.MOVES: len(request.trajectories),

@@ -66,7 +66,17 @@ class NotReady(DeltaBalanceError):
 
 
 class MissedStart(Exception):
-    """A request planned on the frame's ringing at its start cannot start then."""
+    """
+    A request cannot start as planned: plan it again, ``from_rest`` or not.
+
+    One planned on the frame's ringing at its start, from rest; one on a belt, on the
+    ringing at its new start, since its object moves on while the frame settles (and a plan
+    from rest searches the caches of another problem).
+    """
+
+    def __init__(self, reason, from_rest):
+        super().__init__(reason)
+        self.from_rest = from_rest
 
 
 class RecentPlans:
@@ -308,7 +318,8 @@ class CycleChain:
         the ringing at a start it missed (or left) meets another ringing: if that pushes the
         frame over the budget, MissedStart is raised and nothing is queued (plan it again
         from rest: :meth:`request_key`).  One on a belt starts as planned, BELT_LEAD ahead at
-        least, or MissedStart is raised: its object moves on meanwhile.  Also return the
+        least, or MissedStart is raised (plan it again, not from rest): its object moves on
+        meanwhile.  Also return the
         frame force it is predicted to make from the ringing at its start.
         """
         self.forget_ended()  # planning may have taken a while
@@ -320,7 +331,7 @@ class CycleChain:
         if on_belt and start_ns != planned_ns:
             raise MissedStart(f'planned to meet its object on the belt from '
                               f'{planned_ns / NANOSECONDS:.3f} s, it could start at '
-                              f'{start_ns / NANOSECONDS:.3f} s only')
+                              f'{start_ns / NANOSECONDS:.3f} s only', from_rest=False)
         if not on_belt and request.ringing is None and start_ns > ready_ns:
             # planned from rest: it starts as soon as the frame is
             start_ns = min(start_ns, self.rest_ns(ready_ns, budget, payload))
@@ -337,7 +348,8 @@ class CycleChain:
             if frame_force_now > budget * (1.0 + FRAME_MARGIN):
                 raise MissedStart(f'planned on the ringing at {planned_ns / NANOSECONDS:.3f} '
                                   f's, it could start at {start_ns / NANOSECONDS:.3f} s only, '
-                                  f'pushing on the frame by {frame_force_now:.1f} N')
+                                  f'pushing on the frame by {frame_force_now:.1f} N',
+                                  from_rest=True)
         self.cycle_end = (start_ns + round(request.duration * NANOSECONDS),
                           request.to_place.plan.platform_positions[-1])
         self._last_cycle_end = self.cycle_end[1]
